@@ -1,0 +1,17 @@
+//! The Crazyflie plant simulator as a library: vehicle parameters, the
+//! physical effects, the force model, rigid-body integration with ground
+//! contact, sensor models, and the lockstep harness that runs the firmware
+//! attitude loop ([`attitude_lqr`]) in the loop.
+//!
+//! Frames: world ENU, body FLU, SI units (see design.md). The crate does no
+//! I/O besides reading the files it is asked to read, and never touches the bus.
+
+pub mod config_error;
+pub mod contact;
+pub mod effects;
+pub mod forces;
+pub mod plant;
+pub mod rigid_body;
+pub mod rotor;
+pub mod state;
+pub mod vehicle;
