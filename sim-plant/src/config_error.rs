@@ -43,14 +43,16 @@ impl ConfigError {
 
 /// Reads and deserializes a TOML file, mapping errors to [`ConfigError`].
 pub fn read_toml<T: serde::de::DeserializeOwned>(file: &Path) -> Result<T, ConfigError> {
-    let text = std::fs::read_to_string(file).map_err(|source| ConfigError::Read { file: file.to_path_buf(), source })?;
+    let text =
+        std::fs::read_to_string(file).map_err(|source| ConfigError::Read { file: file.to_path_buf(), source })?;
     parse_toml(&text, file)
 }
 
 /// Deserializes TOML text that came from `file` (used for error messages and
 /// for embedded defaults, whose `file` is their repository path).
 pub fn parse_toml<T: serde::de::DeserializeOwned>(text: &str, file: &Path) -> Result<T, ConfigError> {
-    toml::from_str(text).map_err(|e| ConfigError::Syntax { file: file.to_path_buf(), reason: e.to_string().trim_end().to_string() })
+    toml::from_str(text)
+        .map_err(|e| ConfigError::Syntax { file: file.to_path_buf(), reason: e.to_string().trim_end().to_string() })
 }
 
 /// Checks that `value` is finite and strictly positive.

@@ -60,7 +60,8 @@ impl Touchdown {
             }
             ContactState::Resting => state.flight = *previous,
             ContactState::Airborne => {
-                let gear = flight.position + flight.attitude.transform_vector(&Vector3::new(0.0, 0.0, -self.contact_offset_m));
+                let gear =
+                    flight.position + flight.attitude.transform_vector(&Vector3::new(0.0, 0.0, -self.contact_offset_m));
                 if gear.z <= self.floor_z_m {
                     state.contact = ContactState::Resting;
                     state.flight = self.resting(flight.position, flight.euler()[2]);

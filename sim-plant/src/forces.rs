@@ -46,7 +46,14 @@ impl ForceModel {
             _ => map,
         });
         let payload: f64 = effects.iter().map(|e| if let Effect::MassOffset(m) = e { m.mass_kg } else { 0.0 }).sum();
-        Self { rotors: rotors(&vehicle), vehicle, effects, floor_z_m, thrust_map, total_mass_kg: vehicle.mass_kg + payload }
+        Self {
+            rotors: rotors(&vehicle),
+            vehicle,
+            effects,
+            floor_z_m,
+            thrust_map,
+            total_mass_kg: vehicle.mass_kg + payload,
+        }
     }
 
     /// The vehicle parameters (without effects).

@@ -6,12 +6,17 @@
 //! Frames: world ENU, body FLU, SI units (see design.md). The crate does no
 //! I/O besides reading the files it is asked to read, and never touches the bus.
 
+pub mod checks;
 pub mod config_error;
 pub mod contact;
 pub mod effects;
 pub mod forces;
+pub mod linearize;
+pub mod lockstep;
 pub mod plant;
+pub mod plant_file;
 pub mod rigid_body;
 pub mod rotor;
+pub mod sensors;
 pub mod state;
 pub mod vehicle;

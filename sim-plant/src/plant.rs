@@ -89,7 +89,9 @@ impl Plant {
         let ks = [k1, k2, k3, k4];
         let combined = Stage {
             body: rk4_combine(&ks.map(|k| k.body)),
-            pwm_rate: core::array::from_fn(|i| (k1.pwm_rate[i] + 2.0 * (k2.pwm_rate[i] + k3.pwm_rate[i]) + k4.pwm_rate[i]) / 6.0),
+            pwm_rate: core::array::from_fn(|i| {
+                (k1.pwm_rate[i] + 2.0 * (k2.pwm_rate[i] + k3.pwm_rate[i]) + k4.pwm_rate[i]) / 6.0
+            }),
             current_a: (k1.current_a + 2.0 * (k2.current_a + k3.current_a) + k4.current_a) / 6.0,
         };
         let mut next = self.advance(&s, &combined, dt_s);

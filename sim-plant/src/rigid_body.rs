@@ -59,7 +59,8 @@ pub fn rk4_combine(k: &[StateDerivative; 4]) -> StateDerivative {
     StateDerivative {
         velocity: w(|d| d.velocity),
         acceleration: w(|d| d.acceleration),
-        attitude_rate: (k[0].attitude_rate + k[1].attitude_rate * 2.0 + k[2].attitude_rate * 2.0 + k[3].attitude_rate) / 6.0,
+        attitude_rate: (k[0].attitude_rate + k[1].attitude_rate * 2.0 + k[2].attitude_rate * 2.0 + k[3].attitude_rate)
+            / 6.0,
         angular_acceleration: w(|d| d.angular_acceleration),
     }
 }

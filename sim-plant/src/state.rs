@@ -18,7 +18,12 @@ pub struct FlightState {
 impl FlightState {
     /// At rest, level, at `position`.
     pub fn at_rest(position: Vector3<f64>) -> Self {
-        Self { position, velocity: Vector3::zeros(), attitude: UnitQuaternion::identity(), body_rates: Vector3::zeros() }
+        Self {
+            position,
+            velocity: Vector3::zeros(),
+            attitude: UnitQuaternion::identity(),
+            body_rates: Vector3::zeros(),
+        }
     }
 
     /// Roll, pitch, yaw, rad: ZYX Euler angles of body FLU to world ENU (the bus convention).

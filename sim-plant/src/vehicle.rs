@@ -114,7 +114,8 @@ impl VehicleParams {
     fn validate(&self, file: &Path) -> Result<(), ConfigError> {
         require_positive(file, "mass_kg", self.mass_kg)?;
         require_positive(file, "arm_m", self.arm_m)?;
-        for (axis, value) in ["inertia_kg_m2[0]", "inertia_kg_m2[1]", "inertia_kg_m2[2]"].iter().zip(self.inertia_kg_m2) {
+        for (axis, value) in ["inertia_kg_m2[0]", "inertia_kg_m2[1]", "inertia_kg_m2[2]"].iter().zip(self.inertia_kg_m2)
+        {
             require_positive(file, axis, value)?;
         }
         require_positive(file, "thrust_map.k_f_n_per_pwm", self.thrust_map.k_f_n_per_pwm)?;

@@ -36,7 +36,10 @@ impl CeilingEffect {
 
     pub(crate) fn checks(&self) -> Vec<(&'static str, f64, bool)> {
         let max = MIN_DISTANCE_OVER_RADIUS * MIN_DISTANCE_OVER_RADIUS;
-        vec![("ceiling_z_m", self.ceiling_z_m, self.ceiling_z_m.is_finite()), ("coefficient", self.coefficient, self.coefficient > 0.0 && self.coefficient < max)]
+        vec![
+            ("ceiling_z_m", self.ceiling_z_m, self.ceiling_z_m.is_finite()),
+            ("coefficient", self.coefficient, self.coefficient > 0.0 && self.coefficient < max),
+        ]
     }
 }
 

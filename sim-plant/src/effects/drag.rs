@@ -38,7 +38,9 @@ impl Drag {
     /// Drag force, N, world ENU, for a vehicle moving at `velocity` (m/s, world) with `attitude`.
     pub fn force_world(&self, velocity: &Vector3<f64>, attitude: &UnitQuaternion<f64>) -> Vector3<f64> {
         let (coefficients, wind) = match self {
-            Self::Linear { coefficients, wind_m_s } | Self::Quadratic { coefficients, wind_m_s } => (coefficients, wind_m_s),
+            Self::Linear { coefficients, wind_m_s } | Self::Quadratic { coefficients, wind_m_s } => {
+                (coefficients, wind_m_s)
+            }
         };
         let air = attitude.inverse_transform_vector(&(velocity - Vector3::from(*wind)));
         let k = Vector3::from(*coefficients);

@@ -79,7 +79,9 @@ impl GroundEffect {
     /// The parameters that must hold for the form to make sense, as (key, value, ok).
     pub(crate) fn checks(&self) -> Vec<(&'static str, f64, bool)> {
         match *self {
-            Self::Linear { slope, intercept } => vec![("slope", slope, slope < 0.0), ("intercept", intercept, intercept >= 1.0)],
+            Self::Linear { slope, intercept } => {
+                vec![("slope", slope, slope < 0.0), ("intercept", intercept, intercept >= 1.0)]
+            }
             // c Z^2 / R^2 must exceed 1 at the smallest height held.
             Self::TwoRotor { coefficient } | Self::CheesemanBennett { coefficient } => {
                 let min = 1.0 / (MIN_HEIGHT_OVER_RADIUS * MIN_HEIGHT_OVER_RADIUS);

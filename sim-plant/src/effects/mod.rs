@@ -146,7 +146,10 @@ mod tests {
     fn an_out_of_range_parameter_names_file_key_and_effect() {
         let bad = [Effect::MotorLag(MotorLag { time_constant_s: -0.1 })];
         let err = validate_effects(&bad, Path::new("p.toml")).unwrap_err().to_string();
-        assert!(err.contains("p.toml") && err.contains("effect[0].time_constant_s") && err.contains("motor-lag"), "{err}");
+        assert!(
+            err.contains("p.toml") && err.contains("effect[0].time_constant_s") && err.contains("motor-lag"),
+            "{err}"
+        );
     }
 
     #[test]

@@ -19,7 +19,7 @@ pub mod frames;
 pub mod gains;
 mod law;
 
-pub use law::{Gains, AttitudeCommand, AttitudeController, AttitudeState, MotorPwm, THRUST_CUTOFF_PWM};
+pub use law::{AttitudeCommand, AttitudeController, AttitudeState, Gains, MotorPwm, THRUST_CUTOFF_PWM};
 
 /// The attitude loop rate the law was designed for, Hz (thesis chapter 5).
 pub const ATTITUDE_RATE_HZ: u32 = 500;

@@ -1,0 +1,204 @@
+//! Typed publishers and subscribers: each opens a stream's publish-subscribe
+//! service together with its paired event service of the same name, with the
+//! quality of service from [`crate::qos`].
+
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::{BackpressureAction, BackpressureInfo};
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::{event, publish_subscribe};
+
+use crate::error::IpcSource;
+use crate::qos::EVENT_DELIVERY_TIMEOUT;
+use crate::{BusError, Payload};
+
+/// Environment variable read by [`node_with_prefix`] when no prefix is given.
+pub const PREFIX_ENV: &str = "FLIGHTSTACK_IOX_PREFIX";
+
+/// Creates an iceoryx2 IPC node named `name` whose shared-memory and file
+/// names all start with a prefix, so separate buses (parallel tests, two
+/// simulations) never see each other.
+///
+/// The prefix is `prefix` if given, else `$FLIGHTSTACK_IOX_PREFIX` if set and
+/// non-empty, else iceoryx2's configured one (`iox2_` by default). All other
+/// settings come from iceoryx2's global config.
+pub fn node_with_prefix(name: &str, prefix: Option<&str>) -> Result<Node<ipc::Service>, BusError> {
+    let prefix = match prefix {
+        Some(p) => Some(p.to_owned()),
+        None => std::env::var(PREFIX_ENV).ok().filter(|p| !p.is_empty()),
+    };
+    let mut config = Config::global_config().clone();
+    if let Some(prefix) = prefix {
+        config.global.prefix = FileName::new(prefix.as_bytes()).map_err(|_| BusError::InvalidPrefix { prefix })?;
+    }
+    let node_error = |source: IpcSource| BusError::Node { name: name.to_owned(), source };
+    let node_name = NodeName::new(name).map_err(|e| node_error(e.into()))?;
+    NodeBuilder::new().name(&node_name).config(&config).create::<ipc::Service>().map_err(|e| node_error(e.into()))
+}
+
+/// Publishes `T` on its stream and wakes the stream's listeners after each sample.
+#[derive(Debug)]
+pub struct StreamPublisher<T: Payload> {
+    service: String,
+    publisher: Publisher<ipc::Service, T, ()>,
+    notifier: Notifier<ipc::Service>,
+}
+
+/// Receives `T` from its stream; [`StreamSubscriber::listener`] is what a
+/// `WaitSet` attaches to be woken when a sample arrives.
+#[derive(Debug)]
+pub struct StreamSubscriber<T: Payload> {
+    service: String,
+    subscriber: Subscriber<ipc::Service, T, ()>,
+    listener: Listener<ipc::Service>,
+}
+
+/// Opens (or creates) the publish-subscribe and event services of `T`'s
+/// stream for `vehicle` and a publisher plus notifier on them.
+///
+/// State streams never block the publisher: a subscriber's full queue drops
+/// its oldest sample. On the events stream a full queue makes `publish` wait
+/// up to 20 ms for the subscriber to read, then fail with an error, so events
+/// are not dropped silently (see [`open_subscriber`] for the one iceoryx2 gap).
+pub fn open_publisher<T: Payload>(node: &Node<ipc::Service>, vehicle: &str) -> Result<StreamPublisher<T>, BusError> {
+    let (service, pubsub, events) = open_services::<T>(node, vehicle)?;
+    let builder = pubsub.publisher_builder();
+    let builder = if T::STREAM.qos().overwrite_oldest {
+        builder.backpressure_strategy(BackpressureStrategy::DiscardData)
+    } else {
+        builder.backpressure_strategy(BackpressureStrategy::RetryUntilDelivered).set_backpressure_handler(
+            |info: &BackpressureInfo| {
+                if info.elapsed_time < EVENT_DELIVERY_TIMEOUT {
+                    BackpressureAction::Retry
+                } else {
+                    BackpressureAction::DiscardDataAndFail
+                }
+            },
+        )
+    };
+    let publisher = builder.create().map_err(ipc_error(&service, "create publisher"))?;
+    let notifier = events.notifier_builder().create().map_err(ipc_error(&service, "create notifier"))?;
+    Ok(StreamPublisher { service, publisher, notifier })
+}
+
+/// Opens (or creates) the publish-subscribe and event services of `T`'s
+/// stream for `vehicle` and a subscriber plus listener on them, and connects
+/// it to the publishers that exist already.
+///
+/// A publisher that appears later is connected by this subscriber's next
+/// [`StreamSubscriber::drain`] or [`StreamSubscriber::latest`]; events it
+/// sends beyond the first 64 before then are lost without an error (an
+/// iceoryx2 limit: an unconnected queue cannot push back). Drain promptly.
+pub fn open_subscriber<T: Payload>(node: &Node<ipc::Service>, vehicle: &str) -> Result<StreamSubscriber<T>, BusError> {
+    let (service, pubsub, events) = open_services::<T>(node, vehicle)?;
+    let subscriber = pubsub
+        .subscriber_builder()
+        .buffer_size(T::STREAM.qos().buffer)
+        .create()
+        .map_err(ipc_error(&service, "create subscriber"))?;
+    // Connect to the publishers that exist now: until a subscriber connects,
+    // a publisher cannot tell that its queue is full, and on the events
+    // stream it would then drop samples without an error.
+    subscriber.has_samples().map_err(ipc_error(&service, "connect to publishers"))?;
+    let listener = events.listener_builder().create().map_err(ipc_error(&service, "create listener"))?;
+    Ok(StreamSubscriber { service, subscriber, listener })
+}
+
+impl<T: Payload> StreamPublisher<T> {
+    /// Sends `sample` to every subscriber, then notifies every listener.
+    ///
+    /// A sample with a non-finite float is refused ([`BusError::NonFinite`])
+    /// and nothing is sent. On the events stream a subscriber whose queue
+    /// stays full for 20 ms does not get the sample and this returns an error;
+    /// the other subscribers still get it and are notified.
+    pub fn publish(&self, sample: T) -> Result<(), BusError> {
+        if !sample.is_finite() {
+            return Err(BusError::NonFinite { service: self.service.clone(), sample: format!("{sample:?}") });
+        }
+        let sent =
+            self.publisher.loan_uninit().map_err(ipc_error(&self.service, "loan sample"))?.write_payload(sample).send();
+        // Wake the listeners even if one subscriber could not be served: the
+        // others did receive the sample.
+        let notified = self.notifier.notify();
+        sent.map_err(ipc_error(&self.service, "send sample"))?;
+        notified.map_err(ipc_error(&self.service, "notify listeners"))?;
+        Ok(())
+    }
+
+    /// The iceoryx2 service name, `<vehicle>/<stream>`.
+    pub fn service_name(&self) -> &str {
+        &self.service
+    }
+}
+
+impl<T: Payload> StreamSubscriber<T> {
+    /// Takes every queued sample and returns the newest, or `None` if none
+    /// arrived since the last call. Also clears the listener's pending
+    /// notifications, so a `WaitSet` does not wake again for samples already read.
+    pub fn latest(&self) -> Result<Option<T>, BusError> {
+        let mut newest = None;
+        self.drain(|sample| newest = Some(sample))?;
+        Ok(newest)
+    }
+
+    /// Hands every queued sample, oldest first, to `f` and returns how many
+    /// there were. Clears the listener's pending notifications first, so a
+    /// sample arriving meanwhile still leaves a notification behind.
+    pub fn drain(&self, mut f: impl FnMut(T)) -> Result<usize, BusError> {
+        self.listener.try_wait(|_| {}).map_err(ipc_error(&self.service, "clear notifications"))?;
+        let mut count = 0;
+        while let Some(sample) = self.subscriber.receive().map_err(ipc_error(&self.service, "receive sample"))? {
+            f(*sample.payload());
+            count += 1;
+        }
+        Ok(count)
+    }
+
+    /// The listener of the paired event service, notified after every sample;
+    /// attach it to a `WaitSet` with `attach_notification`.
+    pub fn listener(&self) -> &Listener<ipc::Service> {
+        &self.listener
+    }
+
+    /// The iceoryx2 service name, `<vehicle>/<stream>`.
+    pub fn service_name(&self) -> &str {
+        &self.service
+    }
+}
+
+type Services<T> = (String, publish_subscribe::PortFactory<ipc::Service, T, ()>, event::PortFactory<ipc::Service>);
+
+/// Opens or creates both services of `T`'s stream with the stream's QoS.
+fn open_services<T: Payload>(node: &Node<ipc::Service>, vehicle: &str) -> Result<Services<T>, BusError> {
+    let service = T::STREAM.service_name(vehicle)?;
+    let name = ServiceName::new(&service).map_err(ipc_error(&service, "use the service name"))?;
+    let qos = T::STREAM.qos();
+    let pubsub = node
+        .service_builder(&name)
+        .publish_subscribe::<T>()
+        .enable_safe_overflow(qos.overwrite_oldest)
+        .history_size(qos.history)
+        .subscriber_max_buffer_size(qos.buffer)
+        .max_publishers(qos.max_publishers)
+        .max_subscribers(qos.max_subscribers)
+        .open_or_create()
+        .map_err(ipc_error(&service, "open publish-subscribe service"))?;
+    let events = node
+        .service_builder(&name)
+        .event()
+        .max_notifiers(qos.max_publishers)
+        .max_listeners(qos.max_subscribers)
+        .open_or_create()
+        .map_err(ipc_error(&service, "open event service"))?;
+    Ok((service, pubsub, events))
+}
+
+/// Wraps an iceoryx2 error into [`BusError::Ipc`] for `service` and `action`.
+fn ipc_error<'a, E>(service: &'a str, action: &'static str) -> impl FnOnce(E) -> BusError + 'a
+where
+    E: std::error::Error + Send + Sync + 'static,
+{
+    move |source| BusError::Ipc { service: service.to_owned(), action, source: Box::new(source) }
+}

@@ -1,0 +1,17 @@
+//! The payloads, one module per stream.
+
+mod attitude_setpoint;
+mod controller_telemetry;
+mod flight_event;
+mod heartbeat;
+mod pose;
+mod position_command;
+mod vehicle_telemetry;
+
+pub use attitude_setpoint::AttitudeSetpoint;
+pub use controller_telemetry::{ControllerKind, ControllerTelemetry, MAX_ADAPTIVE_WEIGHTS};
+pub use flight_event::{FlightEvent, FlightEventKind};
+pub use heartbeat::{Heartbeat, ProcessState, PROCESS_NAME_LEN};
+pub use pose::Pose;
+pub use position_command::{FlightPhase, PositionCommand};
+pub use vehicle_telemetry::VehicleTelemetry;
