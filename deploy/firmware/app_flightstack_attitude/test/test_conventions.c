@@ -1,0 +1,268 @@
+/*
+ * Host test of the C glue (src/flightstack_controller.c) against the stub
+ * firmware headers in test/stubs/: unit and sign conversions, the 500 Hz gate,
+ * the yaw command held by the app, zero thrust and the motor output mapping.
+ *
+ * The Rust law is replaced by a recording fake of flightstack_attitude_step,
+ * so this tests the glue only; the law has its own tests in attitude-lqr.
+ * Run by build-check.sh; prints "N passed, N failed".
+ */
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "controller.h"
+#include "flightstack_attitude.h"
+
+/* ---- the fake law ------------------------------------------------------ */
+
+static int fakeCalls;
+static FsAttitudeState fakeLastState;
+static FsAttitudeCommand fakeLastCommand;
+static int fakeUseFixedOutput;
+static uint16_t fakeFixedOutput[4];
+
+/* Like the real law where the glue can see it: no thrust below 1000 PWM,
+ * otherwise the thrust on every motor (or a fixed output when asked). */
+void flightstack_attitude_step(const FsAttitudeState *state, const FsAttitudeCommand *command, uint16_t pwm_out[4])
+{
+  fakeCalls++;
+  fakeLastState = *state;
+  fakeLastCommand = *command;
+  for (int i = 0; i < 4; i++) {
+    if (command->thrust_pwm < 1000.0f) {
+      pwm_out[i] = 0;
+    } else if (fakeUseFixedOutput) {
+      pwm_out[i] = fakeFixedOutput[i];
+    } else {
+      pwm_out[i] = (uint16_t)command->thrust_pwm;
+    }
+  }
+}
+
+/* ---- a tiny test harness ----------------------------------------------- */
+
+static int passed;
+static int failed;
+
+static void check(int ok, const char *what)
+{
+  if (ok) {
+    passed++;
+  } else {
+    failed++;
+    printf("FAIL: %s\n", what);
+  }
+}
+
+static int near(float a, float b, float tol)
+{
+  return fabsf(a - b) <= tol;
+}
+
+static float rad(float deg)
+{
+  return deg * 3.14159265358979f / 180.0f;
+}
+
+#define TOL 1e-5f
+
+static control_t control;
+static setpoint_t setpoint;
+static sensorData_t sensors;
+static state_t state;
+
+static void reset(void)
+{
+  memset(&control, 0, sizeof(control));
+  memset(&setpoint, 0, sizeof(setpoint));
+  memset(&sensors, 0, sizeof(sensors));
+  memset(&state, 0, sizeof(state));
+  fakeCalls = 0;
+  fakeUseFixedOutput = 0;
+  controllerOutOfTreeInit();
+}
+
+static void attitudeSetpoint(float rollDeg, float legacyPitchDeg, float thrust)
+{
+  setpoint.mode.roll = modeAbs;
+  setpoint.mode.pitch = modeAbs;
+  setpoint.attitude.roll = rollDeg;
+  setpoint.attitude.pitch = legacyPitchDeg;
+  setpoint.thrust = thrust;
+}
+
+static void step(stabilizerStep_t tick)
+{
+  controllerOutOfTree(&control, &setpoint, &sensors, &state, tick);
+}
+
+/* ---- tests -------------------------------------------------------------- */
+
+static void test_self_test_passes_with_a_law_that_passes_hover_through(void)
+{
+  reset();
+  check(controllerOutOfTreeTest(), "controllerOutOfTreeTest accepts a hover pass-through law");
+}
+
+static void test_state_and_setpoint_become_the_bus_convention(void)
+{
+  reset();
+  state.attitude.roll = 10.0f;   /* right side down */
+  state.attitude.pitch = 20.0f;  /* legacy: nose UP 20 deg */
+  state.attitude.yaw = 30.0f;
+  sensors.gyro.x = 100.0f;
+  sensors.gyro.y = 200.0f;       /* FLU: pitching nose down */
+  sensors.gyro.z = -50.0f;
+  attitudeSetpoint(5.0f, -8.0f, 30000.0f); /* legacy -8 = client +8 = nose DOWN */
+  setpoint.mode.yaw = modeAbs;
+  setpoint.attitude.yaw = 45.0f;
+
+  step(2);
+  check(fakeCalls == 1, "the law runs on an even tick");
+  check(near(fakeLastState.rates_flu[0], rad(100.0f), TOL), "gyro x: deg/s -> rad/s");
+  check(near(fakeLastState.rates_flu[1], rad(200.0f), TOL), "gyro y: deg/s -> rad/s, FLU sign kept");
+  check(near(fakeLastState.rates_flu[2], rad(-50.0f), TOL), "gyro z: deg/s -> rad/s");
+  check(near(fakeLastState.euler[0], rad(10.0f), TOL), "state roll: deg -> rad");
+  check(near(fakeLastState.euler[1], rad(-20.0f), TOL), "state pitch: legacy nose-up 20 deg -> FLU -20 deg");
+  check(near(fakeLastState.euler[2], rad(30.0f), TOL), "state yaw: deg -> rad");
+  check(near(fakeLastCommand.euler[0], rad(5.0f), TOL), "setpoint roll: deg -> rad");
+  check(near(fakeLastCommand.euler[1], rad(8.0f), TOL), "setpoint pitch: legacy -8 deg -> FLU +8 deg (nose down)");
+  check(near(fakeLastCommand.euler[2], rad(45.0f), TOL), "absolute yaw setpoint: deg -> rad");
+  check(fakeLastCommand.thrust_pwm == 30000.0f, "thrust passes through in PWM counts");
+}
+
+static void test_odd_ticks_keep_the_previous_output(void)
+{
+  reset();
+  attitudeSetpoint(0.0f, 0.0f, 30000.0f);
+  step(2);
+  control_t before = control;
+  setpoint.thrust = 50000.0f;
+  step(3);
+  check(fakeCalls == 1, "the law does not run on an odd tick");
+  check(memcmp(&before, &control, sizeof(control)) == 0, "an odd tick leaves control untouched");
+  step(4);
+  check(fakeCalls == 2, "the law runs again on the next even tick (500 Hz)");
+}
+
+static void test_outputs_are_normalized_forces_for_m1_to_m4(void)
+{
+  reset();
+  attitudeSetpoint(0.0f, 0.0f, 30000.0f);
+  fakeUseFixedOutput = 1;
+  const uint16_t pwm[4] = {1000, 20000, 40000, 65535};
+  memcpy(fakeFixedOutput, pwm, sizeof(pwm));
+  step(2);
+  check(control.controlMode == controlModeForce, "output through controlModeForce");
+  int mapped = 1;
+  int roundTrip = 1;
+  for (int i = 0; i < 4; i++) {
+    mapped &= near(control.normalizedForces[i], (float)pwm[i] / 65535.0f, 1e-7f);
+    /* What powerDistributionForce does with it: clip to [0, 1], times UINT16_MAX. */
+    float f = fminf(fmaxf(control.normalizedForces[i], 0.0f), 1.0f);
+    int32_t back = (int32_t)(f * 65535.0f);
+    roundTrip &= (back >= (int32_t)pwm[i] - 1 && back <= (int32_t)pwm[i]);
+  }
+  check(mapped, "normalizedForces[i] = pwm[i] / 65535 for M1..M4");
+  check(roundTrip, "power distribution gets back each PWM within one count");
+}
+
+static void test_zero_thrust_stops_the_motors(void)
+{
+  reset();
+  attitudeSetpoint(20.0f, 20.0f, 30000.0f);
+  step(2);
+  check(control.normalizedForces[0] > 0.0f, "motors run with thrust");
+  int callsBefore = fakeCalls;
+  setpoint.thrust = 0.0f;
+  state.attitude.roll = 40.0f;
+  step(4);
+  check(fakeCalls == callsBefore, "the law is not asked with zero thrust");
+  int allZero = 1;
+  for (int i = 0; i < 4; i++) {
+    allZero &= (control.normalizedForces[i] == 0.0f);
+  }
+  check(allZero && control.controlMode == controlModeForce, "zero thrust gives zero force on all motors");
+  setpoint.thrust = NAN;
+  step(6);
+  check(fakeCalls == callsBefore && control.normalizedForces[2] == 0.0f, "a NaN thrust gives zero force");
+}
+
+static void test_yaw_rate_is_integrated_from_the_measured_heading(void)
+{
+  reset();
+  state.attitude.yaw = 10.0f;
+  attitudeSetpoint(0.0f, 0.0f, 30000.0f);
+  setpoint.mode.yaw = modeVelocity;
+  setpoint.attitudeRate.yaw = 90.0f; /* deg/s, counter-clockwise (firmware already inverted the legacy packet) */
+  const int steps = 250;             /* 0.5 s at 500 Hz */
+  for (int n = 1; n <= steps; n++) {
+    step((stabilizerStep_t)(2 * n));
+  }
+  /* The held command starts at the measured heading; each step adds
+   * 90 deg/s * 2 ms. */
+  check(near(fakeLastCommand.euler[2], rad(10.0f + 90.0f * 0.002f * (float)steps), 1e-4f),
+        "yaw rate integrates at 500 Hz from the measured heading");
+  /* Odd ticks must not integrate. */
+  float held = fakeLastCommand.euler[2];
+  step(2 * steps + 1);
+  step(2 * steps + 2);
+  check(near(fakeLastCommand.euler[2], held + rad(90.0f * 0.002f), 1e-5f), "odd ticks do not integrate the yaw rate");
+}
+
+static void test_yaw_command_wraps_and_follows_heading_on_the_ground(void)
+{
+  reset();
+  attitudeSetpoint(0.0f, 0.0f, 30000.0f);
+  setpoint.mode.yaw = modeAbs;
+  setpoint.attitude.yaw = 190.0f;
+  step(2);
+  check(near(fakeLastCommand.euler[2], rad(-170.0f), 1e-5f), "absolute yaw 190 deg wraps to -170 deg");
+
+  setpoint.mode.yaw = modeVelocity;
+  setpoint.attitude.yaw = 0.0f;
+  setpoint.attitudeRate.yaw = -20000.0f; /* -40 deg per step */
+  step(6);
+  check(near(fakeLastCommand.euler[2], rad(150.0f), 1e-4f), "integrated yaw wraps across +-180 deg");
+
+  setpoint.mode.yaw = modeDisable;
+  step(8);
+  check(near(fakeLastCommand.euler[2], rad(150.0f), 1e-4f), "a disabled yaw axis holds the yaw command");
+
+  setpoint.thrust = 0.0f;
+  state.attitude.yaw = 100.0f;
+  step(10);
+  setpoint.thrust = 30000.0f;
+  setpoint.mode.yaw = modeVelocity;
+  setpoint.attitudeRate.yaw = 0.0f;
+  step(12);
+  check(near(fakeLastCommand.euler[2], rad(100.0f), 1e-5f), "with no thrust the yaw command follows the heading");
+}
+
+static void test_rate_mode_roll_and_pitch_are_flown_level(void)
+{
+  reset();
+  setpoint.mode.roll = modeVelocity;
+  setpoint.mode.pitch = modeVelocity;
+  setpoint.attitude.roll = 10.0f;
+  setpoint.attitude.pitch = 10.0f;
+  setpoint.attitudeRate.roll = 100.0f;
+  setpoint.thrust = 30000.0f;
+  step(2);
+  check(fakeLastCommand.euler[0] == 0.0f && fakeLastCommand.euler[1] == 0.0f, "rate-mode roll/pitch command level");
+}
+
+int main(void)
+{
+  test_self_test_passes_with_a_law_that_passes_hover_through();
+  test_state_and_setpoint_become_the_bus_convention();
+  test_odd_ticks_keep_the_previous_output();
+  test_outputs_are_normalized_forces_for_m1_to_m4();
+  test_zero_thrust_stops_the_motors();
+  test_yaw_rate_is_integrated_from_the_measured_heading();
+  test_yaw_command_wraps_and_follows_heading_on_the_ground();
+  test_rate_mode_roll_and_pitch_are_flown_level();
+  printf("%d passed, %d failed\n", passed, failed);
+  return failed == 0 ? 0 : 1;
+}
