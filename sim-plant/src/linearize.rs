@@ -45,34 +45,28 @@ fn attitude_derivative(model: &ForceModel, x: &[f64; 6], u: &[f64; 4]) -> [f64; 
     core::array::from_fn(|i| f64::from(BUS_TO_THESIS_SIGNS[i]) * bus[i])
 }
 
+/// Central-difference Jacobian of `f` at `x0` with step `h`.
+fn jacobian<const N: usize>(f: impl Fn(&[f64; N]) -> [f64; 6], x0: &[f64; N], h: f64) -> SMatrix<f64, 6, N> {
+    let mut jac = SMatrix::<f64, 6, N>::zeros();
+    for j in 0..N {
+        let (mut plus, mut minus) = (*x0, *x0);
+        plus[j] += h;
+        minus[j] -= h;
+        let (fp, fm) = (f(&plus), f(&minus));
+        for i in 0..6 {
+            jac[(i, j)] = (fp[i] - fm[i]) / (2.0 * h);
+        }
+    }
+    jac
+}
+
 /// Linearizes `vehicle` (no effects) at level hover with yaw 0.
 pub fn linearize_attitude(vehicle: &VehicleParams) -> AttitudeLinearization {
     let model = ForceModel::new(*vehicle, vec![], 0.0);
     let hover = vehicle.hover_pwm();
-    let x0 = [0.0; 6];
-    let u0 = [hover; 4];
-    let mut a = SMatrix::<f64, 6, 6>::zeros();
-    let dx = 1e-6;
-    for j in 0..6 {
-        let (mut plus, mut minus) = (x0, x0);
-        plus[j] += dx;
-        minus[j] -= dx;
-        let (fp, fm) = (attitude_derivative(&model, &plus, &u0), attitude_derivative(&model, &minus, &u0));
-        for i in 0..6 {
-            a[(i, j)] = (fp[i] - fm[i]) / (2.0 * dx);
-        }
-    }
-    let mut b = SMatrix::<f64, 6, 4>::zeros();
-    let du = 1.0;
-    for j in 0..4 {
-        let (mut plus, mut minus) = (u0, u0);
-        plus[j] += du;
-        minus[j] -= du;
-        let (fp, fm) = (attitude_derivative(&model, &x0, &plus), attitude_derivative(&model, &x0, &minus));
-        for i in 0..6 {
-            b[(i, j)] = (fp[i] - fm[i]) / (2.0 * du);
-        }
-    }
+    let (x0, u0) = ([0.0; 6], [hover; 4]);
+    let a = jacobian(|x| attitude_derivative(&model, x, &u0), &x0, 1e-6);
+    let b = jacobian(|u| attitude_derivative(&model, &x0, u), &u0, 1.0);
     AttitudeLinearization { a, b, hover_pwm: hover }
 }
 
