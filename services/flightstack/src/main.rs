@@ -2,6 +2,7 @@
 //! shell over library code (sim-plant, the firmware crate, the services).
 
 mod cli;
+mod experiment;
 mod gains;
 
 use clap::Parser;

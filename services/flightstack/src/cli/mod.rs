@@ -1,5 +1,6 @@
 //! Command-line parsing and dispatch.
 
+mod experiment_cmd;
 mod gains_cmd;
 mod sim_cmd;
 
@@ -21,6 +22,9 @@ enum Command {
     /// Design the onboard attitude gains (LQR + feedforward, thesis ch. 4.1),
     /// compare them with the thesis's and write the firmware's gains file.
     Gains(gains_cmd::GainsArgs),
+    /// Fly the thesis's ground-effect experiment in lockstep with each
+    /// controller and score it with the thesis's indices (Tables 5.1, 5.2).
+    Experiment(experiment_cmd::ExperimentArgs),
     /// The plant simulator in lockstep (no processes, faster than real time).
     Sim {
         #[command(subcommand)]
@@ -33,6 +37,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Gains(args) => gains_cmd::run(args),
         Command::Sim { command } => sim_cmd::run(command),
+        Command::Experiment(args) => experiment_cmd::run(args),
     }
 }
 

@@ -1,0 +1,219 @@
+//! Controller files (`deploy/controllers/*.toml`): gains, limits and the MRAC design.
+
+use std::path::Path;
+
+use serde::Deserialize;
+use sim_plant::config_error::{parse_toml, read_toml, require_non_negative, require_positive, ConfigError};
+
+/// Repository path of the default controller file (thesis gains).
+pub const DEFAULT_CONTROLLER_PATH: &str = "deploy/controllers/thesis.toml";
+const DEFAULT_CONTROLLER_TOML: &str = include_str!("../../../deploy/controllers/thesis.toml");
+
+/// PID gains of the horizontal axes (vehicle-1 frame).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LateralGains {
+    /// Proportional, rad per m.
+    pub kp: f64,
+    /// Integral, rad per (m s).
+    pub ki: f64,
+    /// Derivative, rad per (m/s).
+    pub kd: f64,
+    /// Bound of the integral term, rad.
+    pub integral_limit_rad: f64,
+}
+
+/// PID gains of the altitude axis.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AltitudeGains {
+    /// Proportional, PWM per m.
+    pub kp: f64,
+    /// Integral, PWM per (m s).
+    pub ki: f64,
+    /// Derivative, PWM per (m/s).
+    pub kd: f64,
+    /// Bound of the integral term, PWM.
+    pub integral_limit_pwm: f64,
+}
+
+/// Output limits.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Limits {
+    /// Largest tilt command, degrees.
+    pub tilt_deg: f64,
+    /// Smallest thrust command in flight, PWM per motor.
+    pub thrust_min_pwm: f64,
+    /// Largest thrust command, PWM per motor.
+    pub thrust_max_pwm: f64,
+}
+
+/// The velocity estimate from motion capture.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VelocityFilter {
+    /// Low-pass cut-off, Hz.
+    pub cutoff_hz: f64,
+}
+
+/// When a landing vehicle counts as on the ground.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TouchdownConfig {
+    /// Height above ground below which it may be down, m.
+    pub height_m: f64,
+    /// Vertical speed below which it may be down, m/s.
+    pub speed_m_s: f64,
+}
+
+/// The radial-basis regressors (eqs 4.36, 4.37).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RbfConfig {
+    /// Gaussian centres, m above ground.
+    pub centres_m: Vec<f64>,
+    /// Width epsilon, 1/m.
+    pub epsilon: f64,
+}
+
+/// The MRAC design (Table 4.2).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MracConfig {
+    /// Reference model state matrix (eq 4.33), rows.
+    pub reference_a: [[f64; 2]; 2],
+    /// Reference model input vector (eq 4.33).
+    pub reference_b: [f64; 2],
+    /// Diagonal of the Lyapunov weight Q.
+    pub q: [f64; 2],
+    /// Adaptation rate Gamma, (m/s^2)^2 per unit of e^T P B, times identity.
+    pub adaptation_rate: f64,
+    /// Projection bound of every weight, m/s^2.
+    pub weight_limit: f64,
+    /// Whether touchdown resets weights and reference model.
+    pub reset_on_touchdown: bool,
+    /// The RBF regressors.
+    pub rbf: RbfConfig,
+}
+
+/// A whole controller file.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerConfig {
+    /// Loop rate, Hz.
+    pub rate_hz: f64,
+    /// Horizontal PID.
+    pub lateral: LateralGains,
+    /// Altitude PID.
+    pub altitude: AltitudeGains,
+    /// Output limits.
+    pub limits: Limits,
+    /// Velocity estimate.
+    pub velocity: VelocityFilter,
+    /// Touchdown detection.
+    pub touchdown: TouchdownConfig,
+    /// MRAC design.
+    pub mrac: MracConfig,
+}
+
+impl ControllerConfig {
+    /// The thesis controller, from the embedded copy of [`DEFAULT_CONTROLLER_PATH`].
+    pub fn thesis() -> Self {
+        let config: Self = parse_toml(DEFAULT_CONTROLLER_TOML, Path::new(DEFAULT_CONTROLLER_PATH))
+            .expect("the embedded controller file parses (tested)");
+        config.validate(Path::new(DEFAULT_CONTROLLER_PATH)).expect("the embedded controller file is valid (tested)");
+        config
+    }
+
+    /// Reads and validates a controller file.
+    pub fn load(file: &Path) -> Result<Self, ConfigError> {
+        let config: Self = read_toml(file)?;
+        config.validate(file)?;
+        Ok(config)
+    }
+
+    /// The loop period, s.
+    pub fn period_s(&self) -> f64 {
+        1.0 / self.rate_hz
+    }
+
+    fn validate(&self, file: &Path) -> Result<(), ConfigError> {
+        require_positive(file, "rate_hz", self.rate_hz)?;
+        let gains = [
+            ("lateral.kp", self.lateral.kp),
+            ("lateral.ki", self.lateral.ki),
+            ("lateral.kd", self.lateral.kd),
+            ("lateral.integral_limit_rad", self.lateral.integral_limit_rad),
+            ("altitude.kp", self.altitude.kp),
+            ("altitude.ki", self.altitude.ki),
+            ("altitude.kd", self.altitude.kd),
+            ("altitude.integral_limit_pwm", self.altitude.integral_limit_pwm),
+            ("limits.thrust_min_pwm", self.limits.thrust_min_pwm),
+            ("mrac.adaptation_rate", self.mrac.adaptation_rate),
+            ("mrac.weight_limit", self.mrac.weight_limit),
+        ];
+        for (key, value) in gains {
+            require_non_negative(file, key, value)?;
+        }
+        require_positive(file, "limits.tilt_deg", self.limits.tilt_deg)?;
+        if self.limits.tilt_deg >= 90.0 {
+            return Err(ConfigError::invalid(file, "limits.tilt_deg", "must be below 90 degrees"));
+        }
+        if !(self.limits.thrust_max_pwm > self.limits.thrust_min_pwm && self.limits.thrust_max_pwm <= 65535.0) {
+            return Err(ConfigError::invalid(
+                file,
+                "limits.thrust_max_pwm",
+                "must lie above thrust_min_pwm and at most 65535",
+            ));
+        }
+        require_positive(file, "velocity.cutoff_hz", self.velocity.cutoff_hz)?;
+        require_positive(file, "touchdown.height_m", self.touchdown.height_m)?;
+        require_positive(file, "touchdown.speed_m_s", self.touchdown.speed_m_s)?;
+        require_positive(file, "mrac.q[0]", self.mrac.q[0])?;
+        require_positive(file, "mrac.q[1]", self.mrac.q[1])?;
+        require_positive(file, "mrac.rbf.epsilon", self.mrac.rbf.epsilon)?;
+        if self.mrac.rbf.centres_m.is_empty() || self.mrac.rbf.centres_m.len() + 1 > ipc_types::MAX_ADAPTIVE_WEIGHTS {
+            return Err(ConfigError::invalid(
+                file,
+                "mrac.rbf.centres_m",
+                format!("needs 1 to {} centres (one weight is the bias)", ipc_types::MAX_ADAPTIVE_WEIGHTS - 1),
+            ));
+        }
+        let a = nalgebra::Matrix2::from_fn(|i, j| self.mrac.reference_a[i][j]);
+        let stable = a.complex_eigenvalues().iter().all(|e| e.re < 0.0);
+        if !stable || a.iter().chain(&self.mrac.reference_b).any(|v| !v.is_finite()) {
+            return Err(ConfigError::invalid(
+                file,
+                "mrac.reference_a",
+                "the reference model must be finite and stable",
+            ));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn thesis_file_carries_table_4_1() {
+        let config = ControllerConfig::thesis();
+        assert_eq!(config.altitude.kp, 42692.2);
+        assert_eq!(config.lateral.kd, 0.504936570);
+        assert_eq!(config.mrac.rbf.centres_m.len(), 6);
+        assert_eq!(config.period_s(), 0.005);
+    }
+
+    #[test]
+    fn bad_values_name_file_and_key() {
+        let text = DEFAULT_CONTROLLER_TOML.replace("tilt_deg = 20.0", "tilt_deg = 95.0");
+        let config: ControllerConfig = parse_toml(&text, Path::new("c.toml")).unwrap();
+        let err = config.validate(Path::new("c.toml")).unwrap_err().to_string();
+        assert!(err.contains("c.toml") && err.contains("limits.tilt_deg"), "{err}");
+        let unstable = DEFAULT_CONTROLLER_TOML.replace("[-5.416, -7.027]", "[5.416, -7.027]");
+        let config: ControllerConfig = parse_toml(&unstable, Path::new("c.toml")).unwrap();
+        assert!(config.validate(Path::new("c.toml")).unwrap_err().to_string().contains("stable"));
+    }
+}

@@ -1,0 +1,145 @@
+//! Model reference adaptive control on altitude (thesis ch. 4.2.2, Table 4.2).
+//!
+//! Matched uncertainty in acceleration units: h'' = (PID and trim) + Theta^T Phi(h)
+//! with input vector B = [0, 1]. Adaptive law, discretized at the loop rate:
+//! Theta += dt Gamma Phi e^T P B with e = [h, h'] - x_ref and P from
+//! P A_ref + A_ref^T P = -Q. Output u = -Theta^T Phi (m/s^2), which the
+//! position controller converts to PWM.
+//!
+//! Robustness: box projection. After each update every weight is clamped to
+//! ±`weight_limit`, and an update that would push a weight further out at the
+//! bound is dropped, so the weights stay bounded whatever noise or unmatched
+//! dynamics the error carries.
+
+use nalgebra::{Matrix2, Vector2};
+
+use crate::config::MracConfig;
+use crate::lyapunov::solve_lyapunov;
+use crate::reference_model::ReferenceModel;
+use crate::regressors::Regressors;
+
+/// Most weights any regressor set has (`ipc_types::MAX_ADAPTIVE_WEIGHTS`).
+const MAX_WEIGHTS: usize = ipc_types::MAX_ADAPTIVE_WEIGHTS;
+
+/// The adaptive altitude loop.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mrac {
+    regressors: Regressors,
+    reference: ReferenceModel,
+    p_b: Vector2<f64>,
+    gamma: f64,
+    weight_limit: f64,
+    weights: [f64; MAX_WEIGHTS],
+    phi: [f64; MAX_WEIGHTS],
+    output: f64,
+}
+
+/// What one MRAC update produced.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MracOutput {
+    /// Adaptive acceleration command u = -Theta^T Phi, m/s^2.
+    pub acceleration: f64,
+    /// Reference model state: height above ground (m) and its second state.
+    pub reference: Vector2<f64>,
+    /// Tracking error e = x - x_ref.
+    pub error: Vector2<f64>,
+}
+
+impl Mrac {
+    /// The MRAC of `config` with `regressors`, stepped every `dt_s` seconds.
+    ///
+    /// # Panics
+    /// If the reference model is not stable (controller files are validated for that).
+    pub fn new(config: &MracConfig, regressors: Regressors, dt_s: f64) -> Self {
+        let a = Matrix2::from_fn(|i, j| config.reference_a[i][j]);
+        let b = Vector2::from(config.reference_b);
+        let q = Matrix2::new(config.q[0], 0.0, 0.0, config.q[1]);
+        let p = solve_lyapunov(&a, &q).expect("a stable reference model has a Lyapunov solution");
+        Self {
+            regressors,
+            reference: ReferenceModel::new(a, b, dt_s),
+            p_b: p * Vector2::new(0.0, 1.0),
+            gamma: config.adaptation_rate,
+            weight_limit: config.weight_limit,
+            weights: [0.0; MAX_WEIGHTS],
+            phi: [0.0; MAX_WEIGHTS],
+            output: 0.0,
+        }
+    }
+
+    /// One update at height `height_m` above ground with vertical speed
+    /// `speed_m_s` and command `height_cmd_m`, over `dt_s`.
+    pub fn update(&mut self, height_m: f64, speed_m_s: f64, height_cmd_m: f64, dt_s: f64) -> MracOutput {
+        let n = self.regressors.len();
+        self.regressors.evaluate(height_m, &mut self.phi[..n]);
+        let reference = self.reference.step(height_cmd_m);
+        let error = Vector2::new(height_m, speed_m_s) - reference;
+        let gain = self.gamma * error.dot(&self.p_b) * dt_s;
+        for (w, phi) in self.weights[..n].iter_mut().zip(&self.phi[..n]) {
+            let step = gain * phi;
+            let outward = (*w >= self.weight_limit && step > 0.0) || (*w <= -self.weight_limit && step < 0.0);
+            if !outward {
+                *w = (*w + step).clamp(-self.weight_limit, self.weight_limit);
+            }
+        }
+        let estimate: f64 = self.weights[..n].iter().zip(&self.phi[..n]).map(|(w, p)| w * p).sum();
+        self.output = -estimate;
+        MracOutput { acceleration: self.output, reference, error }
+    }
+
+    /// Zeroes the weights and starts the reference model at the measured
+    /// height (m) and speed (m/s).
+    pub fn reset(&mut self, height_m: f64, speed_m_s: f64) {
+        self.weights = [0.0; MAX_WEIGHTS];
+        self.output = 0.0;
+        self.restart_reference(height_m, speed_m_s);
+    }
+
+    /// Starts the reference model at the measured height (m) and speed (m/s),
+    /// keeping the weights (the thesis's behaviour at each take-off).
+    pub fn restart_reference(&mut self, height_m: f64, speed_m_s: f64) {
+        self.reference.reset(Vector2::new(height_m, speed_m_s));
+    }
+
+    /// The weights in use.
+    pub fn weights(&self) -> &[f64] {
+        &self.weights[..self.regressors.len()]
+    }
+
+    /// The reference model.
+    pub fn reference(&self) -> &ReferenceModel {
+        &self.reference
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::ControllerConfig;
+
+    #[test]
+    fn a_vehicle_above_its_reference_lowers_the_adaptive_thrust() {
+        let config = ControllerConfig::thesis();
+        let mut mrac = Mrac::new(&config.mrac, Regressors::Linear, 0.005);
+        mrac.reset(0.05, 0.0);
+        let mut out = mrac.update(0.05, 0.0, 0.0, 0.005);
+        for _ in 0..200 {
+            // Pushed up by an unmodelled lift: held 5 cm above a ground command.
+            out = mrac.update(0.05, 0.0, 0.0, 0.005);
+        }
+        assert!(out.error[0] > 0.0 && out.acceleration < 0.0, "{out:?}");
+        mrac.reset(0.0, 0.0);
+        assert!(mrac.weights().iter().all(|&w| w == 0.0));
+    }
+
+    #[test]
+    fn projection_keeps_the_weights_bounded() {
+        let config = ControllerConfig::thesis();
+        let mut mrac = Mrac::new(&config.mrac, Regressors::rbf(&config.mrac.rbf), 0.005);
+        for _ in 0..200_000 {
+            mrac.update(1.0, 0.0, 0.0, 0.005);
+        }
+        assert!(mrac.weights().iter().all(|w| w.abs() <= config.mrac.weight_limit));
+        assert!(mrac.weights().iter().any(|w| (w.abs() - config.mrac.weight_limit).abs() < 1e-12));
+    }
+}

@@ -1,0 +1,249 @@
+//! The position controller (thesis ch. 4.2): PID on x, y and altitude in the
+//! vehicle-1 frame plus MRAC on altitude, u_z = u_pid + u_adaptive (eq 4.22).
+//! One call per 200 Hz tick turns the newest pose and position command into
+//! an attitude setpoint and the controller telemetry.
+
+use ipc_types::{
+    AttitudeSetpoint, ControllerKind, ControllerTelemetry, FlightPhase, Pose, PositionCommand, SampleHeader,
+};
+use sim_plant::vehicle::VehicleParams;
+
+use crate::config::ControllerConfig;
+use crate::mrac::Mrac;
+use crate::pid::{Pid, PidTerms};
+use crate::regressors::Regressors;
+use crate::velocity::VelocityEstimator;
+
+/// Which altitude law runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ControllerChoice {
+    /// PID only.
+    Pid,
+    /// PID plus MRAC with Phi = [h, 1].
+    MracLinear,
+    /// PID plus MRAC with Gaussian regressors and a bias.
+    MracRbf,
+}
+
+impl ControllerChoice {
+    /// The name used on the command line and in profiles.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Pid => "pid",
+            Self::MracLinear => "mrac-linear",
+            Self::MracRbf => "mrac-rbf",
+        }
+    }
+
+    /// Parses `pid`, `mrac-linear` or `mrac-rbf`.
+    pub fn parse(name: &str) -> Option<Self> {
+        [Self::Pid, Self::MracLinear, Self::MracRbf].into_iter().find(|c| c.name() == name)
+    }
+
+    fn telemetry_kind(&self) -> ControllerKind {
+        match self {
+            Self::Pid => ControllerKind::Pid,
+            Self::MracLinear => ControllerKind::MracLinear,
+            Self::MracRbf => ControllerKind::MracRbf,
+        }
+    }
+}
+
+/// The position controller's state.
+#[derive(Debug, Clone)]
+pub struct PositionController {
+    config: ControllerConfig,
+    choice: ControllerChoice,
+    hover_pwm: f64,
+    pwm_per_acceleration: f64,
+    ground_z_m: f64,
+    axes: [Pid; 3],
+    mrac: Option<Mrac>,
+    velocity: VelocityEstimator,
+    pose: Option<Pose>,
+    on_ground: bool,
+    saturation: [f64; 3],
+}
+
+/// One tick's result.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControlOutput {
+    /// The attitude setpoint for the vehicle.
+    pub setpoint: AttitudeSetpoint,
+    /// What the controller computed on the way.
+    pub telemetry: ControllerTelemetry,
+}
+
+impl PositionController {
+    /// A controller for `vehicle` resting at world height `ground_z_m` (m, its
+    /// pose on the floor), running `choice` with `config`.
+    pub fn new(config: ControllerConfig, choice: ControllerChoice, vehicle: &VehicleParams, ground_z_m: f64) -> Self {
+        let lateral = |g: &crate::config::LateralGains| Pid::new(g.kp, g.ki, g.kd, g.integral_limit_rad);
+        let alt = config.altitude;
+        let axes = [
+            lateral(&config.lateral),
+            lateral(&config.lateral),
+            Pid::new(alt.kp, alt.ki, alt.kd, alt.integral_limit_pwm),
+        ];
+        let mrac = match choice {
+            ControllerChoice::Pid => None,
+            ControllerChoice::MracLinear => Some(Mrac::new(&config.mrac, Regressors::Linear, config.period_s())),
+            ControllerChoice::MracRbf => {
+                Some(Mrac::new(&config.mrac, Regressors::rbf(&config.mrac.rbf), config.period_s()))
+            }
+        };
+        Self {
+            velocity: VelocityEstimator::new(config.velocity.cutoff_hz),
+            hover_pwm: vehicle.hover_pwm(),
+            pwm_per_acceleration: vehicle.mass_kg / (4.0 * vehicle.thrust_map.k_f_n_per_pwm),
+            config,
+            choice,
+            ground_z_m,
+            axes,
+            mrac,
+            pose: None,
+            on_ground: true,
+            saturation: [0.0; 3],
+        }
+    }
+
+    /// Feeds a motion-capture pose (any rate); poses with tracking off are ignored.
+    pub fn observe_pose(&mut self, pose: &Pose) {
+        if pose.is_tracking_valid() && pose.position_m.iter().chain(&pose.orientation_wxyz).all(|v| v.is_finite()) {
+            self.velocity.update(pose.header.timestamp_ns, pose.position_m);
+            self.pose = Some(*pose);
+        }
+    }
+
+    /// Whether the controller holds the vehicle on the ground (motors off).
+    pub fn is_on_ground(&self) -> bool {
+        self.on_ground
+    }
+
+    /// The MRAC weights, empty for PID.
+    pub fn adaptive_weights(&self) -> &[f64] {
+        self.mrac.as_ref().map(|m| m.weights()).unwrap_or(&[])
+    }
+
+    /// One control tick with the newest `command`; `header` stamps the outputs.
+    pub fn update(&mut self, command: &PositionCommand, header: SampleHeader) -> ControlOutput {
+        let mut telemetry = ControllerTelemetry::new(header, self.choice.telemetry_kind());
+        let Some(pose) = self.pose else {
+            return ControlOutput { setpoint: motors_off(header, command.yaw_rad), telemetry };
+        };
+        let dt = self.config.period_s();
+        let position = pose.position_m;
+        let velocity = self.velocity.velocity();
+        let height = position[2] - self.ground_z_m;
+        let height_cmd = command.position_m[2] - self.ground_z_m;
+        let phase = command.phase().unwrap_or(FlightPhase::Idle);
+        self.update_ground_state(phase, height, height_cmd, velocity[2]);
+        if self.on_ground {
+            return ControlOutput { setpoint: motors_off(header, command.yaw_rad), telemetry };
+        }
+
+        // Errors in world ENU, rotated into the heading-aligned vehicle-1 frame (eq 4.25).
+        let yaw = yaw_of(&pose.orientation_wxyz);
+        let (s, c) = yaw.sin_cos();
+        let world_err = [command.position_m[0] - position[0], command.position_m[1] - position[1]];
+        let world_rate = [command.velocity_ff_mps[0] - velocity[0], command.velocity_ff_mps[1] - velocity[1]];
+        let forward = [c * world_err[0] + s * world_err[1], c * world_rate[0] + s * world_rate[1]];
+        let left = [-s * world_err[0] + c * world_err[1], -s * world_rate[0] + c * world_rate[1]];
+        let forward_terms = self.axes[0].update(forward[0], forward[1], dt, self.saturation[0]);
+        let left_terms = self.axes[1].update(left[0], left[1], dt, self.saturation[1]);
+        let altitude_terms =
+            self.axes[2].update(height_cmd - height, command.velocity_ff_mps[2] - velocity[2], dt, self.saturation[2]);
+
+        // Bus pitch (about y, left) > 0 tips the nose down and accelerates
+        // forward; bus roll > 0 tips the right side down and accelerates to
+        // the right, i.e. away from +y (left).
+        let (pitch, roll) = self.limit_tilt(forward_terms.total(), -left_terms.total());
+        let adaptive_pwm = match &mut self.mrac {
+            Some(mrac) => {
+                let out = mrac.update(height, velocity[2], height_cmd, dt);
+                telemetry.reference_model = [out.reference[0] as f32, out.reference[1] as f32];
+                out.acceleration * self.pwm_per_acceleration
+            }
+            None => 0.0,
+        };
+        let limits = self.config.limits;
+        let thrust_raw = self.hover_pwm + altitude_terms.total() + adaptive_pwm;
+        let thrust = thrust_raw.clamp(limits.thrust_min_pwm, limits.thrust_max_pwm);
+        self.saturation[2] = (thrust_raw - thrust).signum() * f64::from(u8::from(thrust_raw != thrust));
+
+        fill_telemetry(&mut telemetry, [forward_terms, left_terms, altitude_terms]);
+        telemetry.tracking_error_m = [world_err[0] as f32, world_err[1] as f32, (height_cmd - height) as f32];
+        telemetry.adaptive_output_pwm = adaptive_pwm as f32;
+        let weights: Vec<f32> = self.adaptive_weights().iter().map(|&w| w as f32).collect();
+        telemetry.set_adaptive_weights(&weights).expect("regressor sets fit the telemetry (validated)");
+        let setpoint = AttitudeSetpoint {
+            header,
+            roll_rad: roll as f32,
+            pitch_rad: pitch as f32,
+            yaw_rad: command.yaw_rad as f32,
+            thrust_pwm: thrust as f32,
+        };
+        ControlOutput { setpoint, telemetry }
+    }
+
+    /// Limits the tilt (pitch, roll) to the configured angle, scaling both
+    /// alike, and records which axes saturated for the anti-windup.
+    fn limit_tilt(&mut self, pitch: f64, roll: f64) -> (f64, f64) {
+        let limit = self.config.limits.tilt_deg.to_radians();
+        let tilt = pitch.hypot(roll);
+        if tilt > limit {
+            let k = limit / tilt;
+            self.saturation[0] = pitch.signum();
+            self.saturation[1] = -roll.signum();
+            (pitch * k, roll * k)
+        } else {
+            self.saturation[0] = 0.0;
+            self.saturation[1] = 0.0;
+            (pitch, roll)
+        }
+    }
+
+    /// Touchdown and take-off: down when landing (or told to idle) and close
+    /// to the ground and slow; up again when a command asks for height.
+    fn update_ground_state(&mut self, phase: FlightPhase, height: f64, height_cmd: f64, vertical_speed: f64) {
+        let touchdown = self.config.touchdown;
+        let grounded_phase = matches!(phase, FlightPhase::Idle | FlightPhase::OnGround);
+        let landed =
+            phase == FlightPhase::Landing && height < touchdown.height_m && vertical_speed.abs() < touchdown.speed_m_s;
+        if !self.on_ground && (grounded_phase || landed) {
+            self.on_ground = true;
+            for axis in &mut self.axes {
+                axis.reset();
+            }
+        } else if self.on_ground && !grounded_phase && height_cmd > touchdown.height_m {
+            self.on_ground = false;
+            self.saturation = [0.0; 3];
+            if let Some(mrac) = &mut self.mrac {
+                if self.config.mrac.reset_on_touchdown {
+                    mrac.reset(height, vertical_speed);
+                } else {
+                    mrac.restart_reference(height, vertical_speed);
+                }
+            }
+        }
+    }
+}
+
+/// A setpoint that stops the motors, holding heading `yaw` (rad).
+fn motors_off(header: SampleHeader, yaw: f64) -> AttitudeSetpoint {
+    AttitudeSetpoint { header, roll_rad: 0.0, pitch_rad: 0.0, yaw_rad: yaw as f32, thrust_pwm: 0.0 }
+}
+
+/// Yaw (rad) of a w, x, y, z quaternion, body FLU to world ENU.
+fn yaw_of(q: &[f64; 4]) -> f64 {
+    let [w, x, y, z] = *q;
+    (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z))
+}
+
+fn fill_telemetry(telemetry: &mut ControllerTelemetry, terms: [PidTerms; 3]) {
+    for (axis, t) in terms.iter().enumerate() {
+        telemetry.pid_proportional[axis] = t.proportional as f32;
+        telemetry.pid_integral[axis] = t.integral as f32;
+        telemetry.pid_derivative[axis] = t.derivative as f32;
+    }
+}

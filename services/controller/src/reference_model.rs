@@ -1,0 +1,71 @@
+//! The MRAC reference model (eq 4.33) on height above ground, discretized
+//! exactly for the loop period (zero-order hold on the command).
+
+use nalgebra::{Matrix2, Vector2};
+
+/// x_ref' = A x_ref + B h_cmd, stepped at a fixed period.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReferenceModel {
+    a: Matrix2<f64>,
+    b: Vector2<f64>,
+    a_d: Matrix2<f64>,
+    b_d: Vector2<f64>,
+    state: Vector2<f64>,
+}
+
+impl ReferenceModel {
+    /// The model `a`, `b` discretized for period `dt_s`.
+    pub fn new(a: Matrix2<f64>, b: Vector2<f64>, dt_s: f64) -> Self {
+        let a_d = (a * dt_s).exp();
+        let b_d = a.try_inverse().map(|inv| inv * (a_d - Matrix2::identity()) * b).unwrap_or(b * dt_s);
+        Self { a, b, a_d, b_d, state: Vector2::zeros() }
+    }
+
+    /// State matrix A.
+    pub fn a(&self) -> &Matrix2<f64> {
+        &self.a
+    }
+
+    /// Input vector B.
+    pub fn b(&self) -> &Vector2<f64> {
+        &self.b
+    }
+
+    /// Advances one period with command `height_cmd_m` and returns the new state.
+    pub fn step(&mut self, height_cmd_m: f64) -> Vector2<f64> {
+        self.state = self.a_d * self.state + self.b_d * height_cmd_m;
+        self.state
+    }
+
+    /// Sets the state: height above ground (m) and the second state (m/s).
+    pub fn reset(&mut self, state: Vector2<f64>) {
+        self.state = state;
+    }
+
+    /// The state.
+    pub fn state(&self) -> Vector2<f64> {
+        self.state
+    }
+
+    /// The steady height for a constant command, m, from the model's DC gain.
+    pub fn steady_height_m(&self, height_cmd_m: f64) -> f64 {
+        self.a.try_inverse().map(|inv| -(inv * self.b)[0] * height_cmd_m).unwrap_or(height_cmd_m)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn thesis_model_settles_at_its_dc_gain() {
+        let a = Matrix2::new(0.0, 1.0, -5.416, -7.027);
+        let mut model = ReferenceModel::new(a, Vector2::new(-0.1145, 6.273), 0.005);
+        for _ in 0..4000 {
+            model.step(0.05);
+        }
+        // DC gain: x1 = (6.273 - 7.027 * 0.1145) / 5.416 = 1.0096766 per m of command.
+        assert!((model.state()[0] - 0.05 * 1.0096766).abs() < 1e-6, "{}", model.state()[0]);
+        assert!((model.steady_height_m(0.05) - model.state()[0]).abs() < 1e-7);
+    }
+}

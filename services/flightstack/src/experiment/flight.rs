@@ -1,0 +1,169 @@
+//! One mission flown in lockstep: waypointer (50 Hz), position controller
+//! (200 Hz), firmware attitude loop (500 Hz) and plant (1 kHz) in simulated
+//! time, wired exactly as the real-time processes are over the bus
+//! (mocap frames in, attitude setpoints out), faster than real time.
+
+use attitude_lqr::AttitudeCommand;
+use controller::{ControllerChoice, ControllerConfig, PositionController};
+use ipc_types::{FlightPhase, Pose, PositionCommand, SampleHeader};
+use sim_plant::lockstep::{Simulation, Start};
+use sim_plant::plant_file::PlantConfig;
+use sim_plant::sensors::MocapSample;
+use waypointer::{Mission, MissionRunner, StartPose};
+
+/// Waypointer rate, Hz.
+pub const WAYPOINTER_RATE_HZ: u32 = 50;
+
+/// One controller tick of a flight.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TraceSample {
+    /// Simulated time, s.
+    pub t_s: f64,
+    /// Height above ground from the newest motion-capture frame, m.
+    pub height_m: f64,
+    /// True position, m, world ENU.
+    pub true_position_m: [f64; 3],
+    /// Commanded height above ground, m.
+    pub height_cmd_m: f64,
+    /// The controller's reference-model height, m (MRAC only).
+    pub reference_height_m: Option<f64>,
+    /// The adaptive weights, m/s^2 (empty for PID).
+    pub weights: Vec<f64>,
+    /// Thrust command, PWM per motor.
+    pub thrust_pwm: f64,
+    /// The waypointer's phase.
+    pub phase: FlightPhase,
+}
+
+/// A flown mission.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FlightTrace {
+    /// Controller-rate samples.
+    pub samples: Vec<TraceSample>,
+    /// Controller period, s.
+    pub dt_s: f64,
+}
+
+/// What to fly.
+#[derive(Debug, Clone)]
+pub struct FlightSetup<'a> {
+    /// The plant.
+    pub plant: &'a PlantConfig,
+    /// The controller file.
+    pub controller: ControllerConfig,
+    /// Which altitude law.
+    pub choice: ControllerChoice,
+    /// The mission.
+    pub mission: &'a Mission,
+    /// Seed of all sensor noise.
+    pub seed: u64,
+}
+
+impl FlightSetup<'_> {
+    /// World z at which the vehicle's pose rests on the floor, m.
+    pub fn ground_z_m(&self) -> f64 {
+        self.plant.floor_z_m + self.plant.vehicle.geometry.contact_offset_m
+    }
+}
+
+fn pose_from(frame: &MocapSample, sequence: u64) -> Pose {
+    let q = frame.attitude.quaternion();
+    Pose::new(
+        SampleHeader::new((frame.capture_time_s * 1e9).round() as u64, sequence),
+        frame.position.into(),
+        [q.w, q.i, q.j, q.k],
+        1,
+        true,
+        (frame.delivery_time_s - frame.capture_time_s) as f32,
+    )
+}
+
+/// Flies `setup`'s mission from the floor at the origin; `progress` is called
+/// with the simulated seconds flown, about once per simulated second.
+pub fn fly(setup: &FlightSetup, mut progress: impl FnMut(f64)) -> FlightTrace {
+    let ground_z = setup.ground_z_m();
+    let mut sim = Simulation::new(setup.plant, Start::OnFloor { x: 0.0, y: 0.0, yaw: 0.0 }, setup.seed);
+    let mut controller =
+        PositionController::new(setup.controller.clone(), setup.choice, &setup.plant.vehicle, ground_z);
+    let mut runner =
+        MissionRunner::new(setup.mission.clone(), StartPose { x_m: 0.0, y_m: 0.0, yaw_rad: 0.0, ground_z_m: ground_z });
+
+    let physics_hz = setup.plant.physics_rate_hz;
+    let controller_every = (f64::from(physics_hz) / setup.controller.rate_hz).round().max(1.0) as u64;
+    let waypointer_every = u64::from(physics_hz / WAYPOINTER_RATE_HZ).max(1);
+    let total_steps = (setup.mission.duration_s() * f64::from(physics_hz)).round() as u64;
+    let mut command = PositionCommand::default();
+    let mut measured_z = ground_z;
+    let mut samples = Vec::with_capacity((total_steps / controller_every) as usize + 1);
+    let (mut poses, mut ticks) = (0u64, 0u64);
+
+    for step in 0..total_steps {
+        let t = sim.time_s();
+        let header = SampleHeader::new(sim.time_ns(), ticks);
+        if step % waypointer_every == 0 {
+            command = runner.command_at(t, header);
+        }
+        if step % controller_every == 0 {
+            let out = controller.update(&command, header);
+            let sp = out.setpoint;
+            sim.set_command(AttitudeCommand {
+                euler: [sp.roll_rad, sp.pitch_rad, sp.yaw_rad],
+                thrust_pwm: sp.thrust_pwm,
+            });
+            let weights = controller.adaptive_weights().to_vec();
+            samples.push(TraceSample {
+                t_s: t,
+                height_m: measured_z - ground_z,
+                true_position_m: sim.plant().state().flight.position.into(),
+                height_cmd_m: command.position_m[2] - ground_z,
+                reference_height_m: (!weights.is_empty()).then_some(f64::from(out.telemetry.reference_model[0])),
+                weights,
+                thrust_pwm: f64::from(sp.thrust_pwm),
+                phase: command.phase().unwrap_or(FlightPhase::Idle),
+            });
+            ticks += 1;
+        }
+        if let Some(frame) = sim.step() {
+            measured_z = frame.position.z;
+            controller.observe_pose(&pose_from(&frame, poses));
+            poses += 1;
+        }
+        if step % u64::from(physics_hz) == 0 {
+            progress(t);
+        }
+    }
+    FlightTrace { samples, dt_s: setup.controller.period_s() }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Hovers at 0.5 m with heading `yaw` (rad), then steps to (x, y); returns
+    /// the true position at the end.
+    fn fly_goto(x: f64, y: f64, yaw: f64) -> [f64; 3] {
+        let text = format!(
+            "[[segment]]\nkind = \"takeoff\"\nheight_m = 0.5\nduration_s = 4.0\n\
+             [[segment]]\nkind = \"goto\"\nx_m = 0.0\ny_m = 0.0\nheight_m = 0.5\nyaw_rad = {yaw}\nduration_s = 4.0\n\
+             [[segment]]\nkind = \"goto\"\nx_m = {x}\ny_m = {y}\nheight_m = 0.5\nyaw_rad = {yaw}\nduration_s = 12.0\n"
+        );
+        let mission = Mission::from_toml(&text, "axis-test.toml").unwrap();
+        let plant = PlantConfig::thesis_default();
+        let controller = ControllerConfig::thesis();
+        let setup =
+            FlightSetup { plant: &plant, controller, choice: ControllerChoice::Pid, mission: &mission, seed: 5 };
+        fly(&setup, |_| {}).samples.last().expect("samples").true_position_m
+    }
+
+    #[test]
+    fn each_axis_moves_toward_a_positive_error_whatever_the_heading() {
+        let ground = PlantConfig::thesis_default().vehicle.geometry.contact_offset_m;
+        for yaw in [0.0, std::f64::consts::FRAC_PI_2] {
+            let east = fly_goto(0.3, 0.0, yaw);
+            assert!((east[0] - 0.3).abs() < 0.05 && east[1].abs() < 0.05, "x step at yaw {yaw}: {east:?}");
+            let north = fly_goto(0.0, 0.3, yaw);
+            assert!((north[1] - 0.3).abs() < 0.05 && north[0].abs() < 0.05, "y step at yaw {yaw}: {north:?}");
+            assert!((north[2] - ground - 0.5).abs() < 0.02, "height at yaw {yaw}: {north:?}");
+        }
+    }
+}

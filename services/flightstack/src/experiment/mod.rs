@@ -1,0 +1,230 @@
+//! `flightstack experiment`: the thesis's ground-effect experiment (ch. 5)
+//! flown in lockstep with each controller, scored with the thesis's indices.
+
+mod flight;
+mod metrics;
+mod plots;
+mod thesis_tables;
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use controller::reference_model::ReferenceModel;
+use controller::{ControllerChoice, ControllerConfig};
+use nalgebra::{Matrix2, Vector2};
+use serde::Serialize;
+use sim_plant::plant_file::PlantConfig;
+use waypointer::{Mission, SegmentKind};
+
+pub use flight::{fly, FlightSetup, FlightTrace};
+pub use metrics::{KindSummary, SectionKind};
+
+/// One controller's scored flight.
+#[derive(Debug, Clone, Serialize)]
+pub struct ControllerResult {
+    /// Indices of the take-off sections.
+    pub takeoff: KindSummary,
+    /// Indices of the landing sections.
+    pub landing: KindSummary,
+    /// First take-off's rise time against the later take-offs' mean,
+    /// (first - later) / later in percent; `None` without enough rise times.
+    pub first_takeoff_rise_vs_later_pct: Option<f64>,
+}
+
+/// Take-off and landing sections of a mission: (kind, start s, end s).
+pub fn mission_sections(mission: &Mission) -> Vec<(SectionKind, f64, f64)> {
+    let mut t = 0.0;
+    let mut sections = Vec::new();
+    for segment in mission.segments() {
+        let end = t + segment.duration_s;
+        match segment.kind() {
+            SegmentKind::Takeoff => sections.push((SectionKind::Takeoff, t, end)),
+            SegmentKind::Land => sections.push((SectionKind::Landing, t, end)),
+            _ => {}
+        }
+        t = end;
+    }
+    sections
+}
+
+/// Scores `trace` of `mission` with the thesis's indices; `config` supplies
+/// the reference model (eq 4.33).
+pub fn score(trace: &FlightTrace, mission: &Mission, config: &ControllerConfig) -> ControllerResult {
+    let mrac = &config.mrac;
+    let a = Matrix2::from_fn(|i, j| mrac.reference_a[i][j]);
+    let mut reference = ReferenceModel::new(a, Vector2::from(mrac.reference_b), trace.dt_s);
+    let mut by_kind: BTreeMap<bool, Vec<metrics::SectionIndices>> = BTreeMap::new();
+    for (kind, start, end) in mission_sections(mission) {
+        let in_section: Vec<&flight::TraceSample> =
+            trace.samples.iter().filter(|s| s.t_s >= start - 1e-9 && s.t_s < end - 1e-9).collect();
+        let Some(last) = in_section.last() else { continue };
+        let samples: Vec<metrics::HeightSample> =
+            in_section.iter().map(|s| metrics::HeightSample { t_s: s.t_s - start, height_m: s.height_m }).collect();
+        if let Some(indices) = metrics::section_indices(kind, start, last.height_cmd_m, &samples, &mut reference) {
+            by_kind.entry(kind == SectionKind::Takeoff).or_default().push(indices);
+        }
+    }
+    let takeoff = KindSummary::of(by_kind.remove(&true).unwrap_or_default());
+    let landing = KindSummary::of(by_kind.remove(&false).unwrap_or_default());
+    let rises: Vec<f64> = takeoff.sections.iter().filter_map(|s| s.rise_s).collect();
+    let first_takeoff_rise_vs_later_pct = match (takeoff.sections.first().and_then(|s| s.rise_s), rises.len()) {
+        (Some(first), n) if n >= 2 => {
+            let later = rises[1..].iter().sum::<f64>() / (n - 1) as f64;
+            Some(100.0 * (first - later) / later)
+        }
+        _ => None,
+    };
+    ControllerResult { takeoff, landing, first_takeoff_rise_vs_later_pct }
+}
+
+/// The whole experiment's inputs.
+#[derive(Debug, Clone)]
+pub struct Experiment<'a> {
+    /// The plant flown.
+    pub plant: &'a PlantConfig,
+    /// The mission.
+    pub mission: &'a Mission,
+    /// The controller file.
+    pub controller: ControllerConfig,
+    /// Which controllers, in order.
+    pub choices: Vec<ControllerChoice>,
+    /// Seed of the sensor noise (the same for every controller).
+    pub seed: u64,
+}
+
+/// Flies every controller (in parallel, one thread each) and scores them;
+/// `progress` receives simulated seconds flown so far over all controllers.
+pub fn run(
+    experiment: &Experiment,
+    progress: &(dyn Fn(f64) + Sync),
+) -> Vec<(ControllerChoice, FlightTrace, ControllerResult)> {
+    let flown = std::sync::Mutex::new(vec![0.0; experiment.choices.len()]);
+    std::thread::scope(|scope| {
+        let handles: Vec<_> = experiment
+            .choices
+            .iter()
+            .enumerate()
+            .map(|(i, &choice)| {
+                let flown = &flown;
+                scope.spawn(move || {
+                    let setup = FlightSetup {
+                        plant: experiment.plant,
+                        controller: experiment.controller.clone(),
+                        choice,
+                        mission: experiment.mission,
+                        seed: experiment.seed,
+                    };
+                    let trace = fly(&setup, |t| {
+                        let mut all = flown.lock().unwrap_or_else(|e| e.into_inner());
+                        all[i] = t;
+                        progress(all.iter().sum());
+                    });
+                    let result = score(&trace, experiment.mission, &experiment.controller);
+                    (choice, trace, result)
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().expect("a flight thread panicked")).collect()
+    })
+}
+
+/// Writes the PNG plots of every flight into `dir`.
+pub fn write_report(
+    dir: &Path,
+    flights: &[(ControllerChoice, FlightTrace, ControllerResult)],
+) -> anyhow::Result<Vec<std::path::PathBuf>> {
+    let mut files = Vec::new();
+    for (choice, trace, _) in flights {
+        files.extend(plots::write_plots(dir, choice.name(), trace)?);
+    }
+    Ok(files)
+}
+
+/// Prints our indices beside the thesis's Tables 5.1 and 5.2.
+pub fn print_table(flights: &[(ControllerChoice, FlightTrace, ControllerResult)]) {
+    let fmt = |stat: &metrics::Stat| match (stat.mean, stat.std) {
+        (Some(m), Some(s)) => format!("{m:.2} ± {s:.2}"),
+        _ => "-".to_string(),
+    };
+    let fmt_pub = |p: Option<(f64, f64)>| p.map(|(m, s)| format!("{m:.2} ± {s:.2}")).unwrap_or_else(|| "-".into());
+    for kind in [SectionKind::Takeoff, SectionKind::Landing] {
+        let table = if kind == SectionKind::Takeoff { "5.1 (take-off)" } else { "5.2 (landing)" };
+        println!(
+            "\n{:<12} {:<16} {:>16} {:>16}   (thesis Table {table})",
+            "controller", "index", "flightstack", "thesis"
+        );
+        for (choice, _, result) in flights {
+            let summary = if kind == SectionKind::Takeoff { &result.takeoff } else { &result.landing };
+            let published = thesis_tables::published(choice.name(), kind);
+            let rows = [
+                ("SSE (cm)", &summary.sse_cm),
+                ("MSE (1e-4 m^2)", &summary.mse_1e4),
+                ("rise time (s)", &summary.rise_s),
+                ("overshoot (%)", &summary.overshoot_pct),
+            ];
+            for (i, (label, stat)) in rows.iter().enumerate() {
+                let name = if i == 0 { choice.name() } else { "" };
+                println!("{name:<12} {label:<16} {:>16} {:>16}", fmt(stat), fmt_pub(published[i]));
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use super::*;
+
+    fn short_mission() -> Mission {
+        Mission::load(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../deploy/missions/ground-effect-short.toml"))
+            .unwrap()
+    }
+
+    fn fly_all(reset: bool) -> Vec<(ControllerChoice, FlightTrace, ControllerResult)> {
+        let plant = PlantConfig::thesis_default();
+        let mission = short_mission();
+        let mut controller = ControllerConfig::thesis();
+        controller.mrac.reset_on_touchdown = reset;
+        let choices = vec![ControllerChoice::Pid, ControllerChoice::MracLinear, ControllerChoice::MracRbf];
+        run(&Experiment { plant: &plant, mission: &mission, controller, choices, seed: 3 }, &|_| {})
+    }
+
+    fn mean(stat: &metrics::Stat) -> f64 {
+        stat.mean.expect("a value")
+    }
+
+    #[test]
+    fn mrac_removes_the_ground_effect_error_that_pid_leaves() {
+        let flights = fly_all(true);
+        let [(_, _, pid), (_, _, linear), (_, _, rbf)] = &flights[..] else { panic!("three flights") };
+        for (kind, p, l, r) in [
+            ("take-off", &pid.takeoff, &linear.takeoff, &rbf.takeoff),
+            ("landing", &pid.landing, &linear.landing, &rbf.landing),
+        ] {
+            let (p, l, r) = (mean(&p.sse_cm), mean(&l.sse_cm), mean(&r.sse_cm));
+            assert!(p >= 5.0 * l && p >= 5.0 * r, "{kind} SSE: pid {p} cm, mrac-linear {l}, mrac-rbf {r}");
+        }
+        let (l, r) = (mean(&linear.takeoff.mse_1e4), mean(&rbf.takeoff.mse_1e4));
+        assert!(r < l, "take-off MSE: mrac-rbf {r} must be below mrac-linear {l}");
+        for result in [linear, rbf] {
+            let pct = result.first_takeoff_rise_vs_later_pct.expect("two take-offs with a rise time");
+            assert!(pct.abs() < 10.0, "with the reset, the first take-off differs by {pct} %");
+        }
+    }
+
+    #[test]
+    fn without_the_reset_weights_are_carried_into_the_next_take_off() {
+        let second_takeoff_start = |flights: &[(ControllerChoice, FlightTrace, ControllerResult)]| {
+            let (_, trace, result) = &flights[2];
+            let start = result.takeoff.sections[1].start_s;
+            let sample = trace.samples.iter().find(|s| s.t_s >= start + 0.05).expect("a sample after the step");
+            sample.weights.iter().map(|w| w.abs()).fold(0.0, f64::max)
+        };
+        // Within a few ticks of the step the reset weights have barely moved;
+        // carried weights still hold what the last landing learnt.
+        let with_reset = second_takeoff_start(&fly_all(true));
+        let without = second_takeoff_start(&fly_all(false));
+        assert!(without > 10.0 * with_reset && without > 0.1, "reset {with_reset}, carried {without}");
+    }
+}
