@@ -14,6 +14,10 @@ use crate::error::IpcSource;
 use crate::qos::EVENT_DELIVERY_TIMEOUT;
 use crate::{BusError, Payload};
 
+/// An iceoryx2 node on the flightstack bus, as [`node_with_prefix`] creates it;
+/// services outside `ipc-types` name it by this alias, not by iceoryx2's types.
+pub type BusNode = Node<ipc::Service>;
+
 /// Environment variable read by [`node_with_prefix`] when no prefix is given.
 pub const PREFIX_ENV: &str = "FLIGHTSTACK_IOX_PREFIX";
 
@@ -166,6 +170,22 @@ impl<T: Payload> StreamSubscriber<T> {
     pub fn service_name(&self) -> &str {
         &self.service
     }
+}
+
+/// The names of the publish-subscribe services on `node`'s bus (its
+/// prefix), sorted: the live streams, `<vehicle>/<stream>`.
+pub fn list_streams(node: &Node<ipc::Service>) -> Result<Vec<String>, BusError> {
+    let mut names = Vec::new();
+    ipc::Service::list(node.config(), |service| {
+        let config = &service.static_details;
+        if matches!(config.messaging_pattern(), iceoryx2::service::static_config::messaging_pattern::MessagingPattern::PublishSubscribe(_)) {
+            names.push(config.name().to_string());
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(ipc_error("*", "list services"))?;
+    names.sort();
+    Ok(names)
 }
 
 type Services<T> = (String, publish_subscribe::PortFactory<ipc::Service, T, ()>, event::PortFactory<ipc::Service>);

@@ -6,6 +6,7 @@ use iceoryx2::prelude::ZeroCopySend;
 /// in its publisher's sequence, so consumers can measure rate, gaps and age.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[type_name("flightstack::SampleHeader")]
 pub struct SampleHeader {
     /// Time of the sample in ns of CLOCK_MONOTONIC, or simulated ns in lockstep.

@@ -13,6 +13,7 @@ pub mod effects;
 pub mod forces;
 pub mod linearize;
 pub mod lockstep;
+pub mod natnet_encode;
 pub mod plant;
 pub mod plant_file;
 pub mod rigid_body;

@@ -84,14 +84,14 @@ impl VehicleParams {
     /// Reads and validates a vehicle file.
     pub fn load(file: &Path) -> Result<Self, ConfigError> {
         let params: Self = read_toml(file)?;
-        params.validate(file)?;
+        params.validate(file, "")?;
         Ok(params)
     }
 
     /// Parses and validates vehicle TOML text that came from `file`.
     pub fn from_toml(text: &str, file: &Path) -> Result<Self, ConfigError> {
         let params: Self = parse_toml(text, file)?;
-        params.validate(file)?;
+        params.validate(file, "")?;
         Ok(params)
     }
 
@@ -111,24 +111,26 @@ impl VehicleParams {
         self.thrust_map.pwm_for_thrust(self.weight_n() / 4.0)
     }
 
-    fn validate(&self, file: &Path) -> Result<(), ConfigError> {
-        require_positive(file, "mass_kg", self.mass_kg)?;
-        require_positive(file, "arm_m", self.arm_m)?;
-        for (axis, value) in ["inertia_kg_m2[0]", "inertia_kg_m2[1]", "inertia_kg_m2[2]"].iter().zip(self.inertia_kg_m2)
-        {
-            require_positive(file, axis, value)?;
+    /// Checks every value's physical range; keys in errors are prefixed with
+    /// `prefix` (e.g. `vehicle.` when the vehicle is a table of a model file).
+    pub fn validate(&self, file: &Path, prefix: &str) -> Result<(), ConfigError> {
+        let key = |k: &str| format!("{prefix}{k}");
+        require_positive(file, &key("mass_kg"), self.mass_kg)?;
+        require_positive(file, &key("arm_m"), self.arm_m)?;
+        for (i, value) in self.inertia_kg_m2.iter().enumerate() {
+            require_positive(file, &key(&format!("inertia_kg_m2[{i}]")), *value)?;
         }
-        require_positive(file, "thrust_map.k_f_n_per_pwm", self.thrust_map.k_f_n_per_pwm)?;
-        require_finite(file, "thrust_map.offset_n", self.thrust_map.offset_n)?;
-        require_positive(file, "thrust_map.k_m_nm_per_pwm", self.thrust_map.k_m_nm_per_pwm)?;
-        require_positive(file, "geometry.rotor_radius_m", self.geometry.rotor_radius_m)?;
-        require_finite(file, "geometry.rotor_plane_offset_m", self.geometry.rotor_plane_offset_m)?;
-        require_positive(file, "geometry.contact_offset_m", self.geometry.contact_offset_m)?;
+        require_positive(file, &key("thrust_map.k_f_n_per_pwm"), self.thrust_map.k_f_n_per_pwm)?;
+        require_finite(file, &key("thrust_map.offset_n"), self.thrust_map.offset_n)?;
+        require_positive(file, &key("thrust_map.k_m_nm_per_pwm"), self.thrust_map.k_m_nm_per_pwm)?;
+        require_positive(file, &key("geometry.rotor_radius_m"), self.geometry.rotor_radius_m)?;
+        require_finite(file, &key("geometry.rotor_plane_offset_m"), self.geometry.rotor_plane_offset_m)?;
+        require_positive(file, &key("geometry.contact_offset_m"), self.geometry.contact_offset_m)?;
         let max_thrust = 4.0 * self.thrust_map.thrust_n(PWM_MAX);
         if max_thrust <= self.weight_n() {
             return Err(ConfigError::invalid(
                 file,
-                "mass_kg",
+                key("mass_kg"),
                 format!("the motors' full thrust {max_thrust:.3} N cannot lift the weight {:.3} N", self.weight_n()),
             ));
         }

@@ -11,6 +11,7 @@ use crate::{SampleHeader, Stream};
 /// relative to world ENU; convert to the Crazyflie legacy setpoint at the radio.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[type_name("flightstack::AttitudeSetpoint")]
 pub struct AttitudeSetpoint {
     /// Timestamp (ns) and sequence number.

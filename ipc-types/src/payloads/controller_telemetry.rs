@@ -23,6 +23,7 @@ u8_enum! {
 /// One controller step: PID terms, MRAC state and timing health.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[type_name("flightstack::ControllerTelemetry")]
 pub struct ControllerTelemetry {
     /// Timestamp (ns) and sequence number.

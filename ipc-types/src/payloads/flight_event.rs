@@ -26,6 +26,7 @@ u8_enum! {
 /// with [`FlightEvent::new`].
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[type_name("flightstack::FlightEvent")]
 pub struct FlightEvent {
     /// Timestamp (ns) and sequence number.

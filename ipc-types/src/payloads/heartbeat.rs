@@ -25,6 +25,7 @@ u8_enum! {
 /// "I am alive": sent periodically by every process on the shared heartbeat stream.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[type_name("flightstack::Heartbeat")]
 pub struct Heartbeat {
     /// Timestamp (ns) and sequence number.

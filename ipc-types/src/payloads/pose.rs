@@ -8,6 +8,7 @@ use crate::{SampleHeader, Stream};
 /// Motion-capture pose of the vehicle's rigid body.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[type_name("flightstack::Pose")]
 pub struct Pose {
     /// Timestamp (ns) and sequence number.

@@ -26,6 +26,7 @@ u8_enum! {
 /// Where the controller should put the vehicle now.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[type_name("flightstack::PositionCommand")]
 pub struct PositionCommand {
     /// Timestamp (ns) and sequence number.

@@ -8,6 +8,7 @@ use crate::{SampleHeader, Stream};
 /// What the vehicle (or the plant simulator) reports about itself.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[type_name("flightstack::VehicleTelemetry")]
 pub struct VehicleTelemetry {
     /// Timestamp (ns) and sequence number.

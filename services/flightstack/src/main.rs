@@ -4,6 +4,9 @@
 mod cli;
 mod experiment;
 mod gains;
+mod launch;
+mod replay;
+mod tail;
 
 use clap::Parser;
 

@@ -2,7 +2,11 @@
 
 mod experiment_cmd;
 mod gains_cmd;
+mod launch_cmd;
+mod model_cmd;
+mod replay_cmd;
 mod sim_cmd;
+mod tail_cmd;
 
 use std::path::PathBuf;
 
@@ -19,12 +23,27 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Start every process of a profile (default deploy/sim.toml: the
+    /// simulator, MRAC-RBF, the ground-effect cycles) on the iceoryx2 bus;
+    /// stop them on Ctrl-C or after --duration and print the summary.
+    Launch(launch_cmd::LaunchArgs),
+    /// List the live streams, or print their samples as they arrive
+    /// (--json lines, --count N), or their rate, age and gaps (--stats).
+    Tail(tail_cmd::TailArgs),
+    /// Publish an MCAP recording back onto the bus at its recorded pace (--speed X).
+    Replay(replay_cmd::ReplayArgs),
     /// Design the onboard attitude gains (LQR + feedforward, thesis ch. 4.1),
     /// compare them with the thesis's and write the firmware's gains file.
     Gains(gains_cmd::GainsArgs),
     /// Fly the thesis's ground-effect experiment in lockstep with each
     /// controller and score it with the thesis's indices (Tables 5.1, 5.2).
     Experiment(experiment_cmd::ExperimentArgs),
+    /// The model lab: compare a vehicle model with flight logs, find where it
+    /// fails and which physical effect is missing, add it, watch the error fall.
+    Model {
+        #[command(subcommand)]
+        command: model_cmd::ModelCommand,
+    },
     /// The plant simulator in lockstep (no processes, faster than real time).
     Sim {
         #[command(subcommand)]
@@ -35,9 +54,13 @@ enum Command {
 /// Runs the parsed command.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
+        Command::Launch(args) => launch_cmd::run(args),
+        Command::Tail(args) => tail_cmd::run(args),
+        Command::Replay(args) => replay_cmd::run(args),
         Command::Gains(args) => gains_cmd::run(args),
         Command::Sim { command } => sim_cmd::run(command),
         Command::Experiment(args) => experiment_cmd::run(args),
+        Command::Model { command } => model_cmd::run(command),
     }
 }
 

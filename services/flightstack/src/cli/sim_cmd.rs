@@ -2,9 +2,29 @@
 
 use std::path::PathBuf;
 
-use clap::Subcommand;
+use anyhow::Context;
+use clap::{Subcommand, ValueEnum};
+use controller::{ControllerChoice, ControllerConfig};
+use indicatif::{ProgressBar, ProgressStyle};
 use sim_plant::checks::run_checks;
 use sim_plant::plant_file::PlantConfig;
+use waypointer::Mission;
+
+use crate::experiment::record::{log_path, record_flight, Recording, WrittenLog};
+
+/// Log formats `sim record` writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum LogFormat {
+    /// The model lab's CSV schema, one `flight-NNN.csv` per flight.
+    Csv,
+    /// Flightstack MCAP recordings.
+    Mcap,
+}
+
+fn parse_controller(name: &str) -> Result<ControllerChoice, String> {
+    ControllerChoice::parse(name)
+        .ok_or_else(|| format!("unknown controller `{name}` (known: pid, mrac-linear, mrac-rbf)"))
+}
 
 /// Subcommands of `flightstack sim`.
 #[derive(Debug, Subcommand)]
@@ -23,11 +43,75 @@ pub enum SimCommand {
         #[arg(long)]
         json: bool,
     },
+    /// Fly a mission several times in lockstep with a truth plant and write
+    /// one flight log per flight at the motion-capture rate (measured pose,
+    /// motor PWM commands, battery voltage): data with effects the model
+    /// lab is not told about.
+    Record {
+        /// The truth plant file.
+        #[arg(long, value_name = "FILE")]
+        plant: PathBuf,
+        /// The mission file flown by every flight.
+        #[arg(long, value_name = "FILE")]
+        mission: PathBuf,
+        /// How many flights.
+        #[arg(long, default_value_t = 1)]
+        flights: u32,
+        /// Seed of flight 0's noise; flight i uses seed + i.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Directory the logs are written into (created if needed).
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// Log format.
+        #[arg(long, value_enum, default_value_t = LogFormat::Csv)]
+        format: LogFormat,
+        /// Altitude law: pid, mrac-linear or mrac-rbf.
+        #[arg(long, default_value = "pid", value_parser = parse_controller)]
+        controller: ControllerChoice,
+    },
 }
 
 /// Runs a `flightstack sim` subcommand.
 pub fn run(command: SimCommand) -> anyhow::Result<()> {
     match command {
+        SimCommand::Record { plant, mission, flights, seed, out, format, controller } => {
+            if format == LogFormat::Mcap {
+                anyhow::bail!("mcap output not available yet; use --format csv");
+            }
+            let plant = PlantConfig::load(&plant)?;
+            let mission_file = mission;
+            let mission = Mission::load(&mission_file)?;
+            let recording = Recording {
+                plant: &plant,
+                mission: &mission,
+                controller: ControllerConfig::thesis(),
+                choice: controller,
+                seed,
+            };
+            std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+            let bar = ProgressBar::new((mission.duration_s() * f64::from(flights)).ceil() as u64);
+            bar.set_style(
+                ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} simulated s ({elapsed})")
+                    .context("progress bar template")?,
+            );
+            let mut written = Vec::new();
+            for index in 0..flights {
+                bar.set_message(format!("flight {}/{flights}", index + 1));
+                let done = mission.duration_s() * f64::from(index);
+                let path = log_path(&out, index);
+                written.push(record_flight(&recording, index, &path, |t| bar.set_position((done + t) as u64))?);
+            }
+            bar.finish_and_clear();
+            println!(
+                "flew {} {flights} time(s) with {} (seeds {seed}..{})",
+                mission_file.display(),
+                controller.name(),
+                seed + u64::from(flights.saturating_sub(1))
+            );
+            written.iter().for_each(print_written);
+            Ok(())
+        }
         SimCommand::Check { plant, seed, json } => {
             let config = match plant {
                 Some(path) => PlantConfig::load(&path)?,
@@ -67,4 +151,21 @@ pub fn run(command: SimCommand) -> anyhow::Result<()> {
             Ok(())
         }
     }
+}
+
+fn print_written(log: &WrittenLog) {
+    println!(
+        "wrote {}: {} frames over {:.1} s; z {:.3}..{:.3} m, horizontal speed up to {:.2} m/s, \
+         thrust {:.2}..{:.2} x weight, vbat {:.3}..{:.3} V",
+        log.path.display(),
+        log.frames,
+        log.duration_s,
+        log.z_m.0,
+        log.z_m.1,
+        log.max_horizontal_speed_m_s,
+        log.thrust_over_weight.0,
+        log.thrust_over_weight.1,
+        log.vbat_v.0,
+        log.vbat_v.1
+    );
 }

@@ -3,7 +3,9 @@
 //! time, wired exactly as the real-time processes are over the bus
 //! (mocap frames in, attitude setpoints out), faster than real time.
 
-use attitude_lqr::AttitudeCommand;
+use std::collections::VecDeque;
+
+use attitude_lqr::{AttitudeCommand, MotorPwm};
 use controller::{ControllerChoice, ControllerConfig, PositionController};
 use ipc_types::{FlightPhase, Pose, PositionCommand, SampleHeader};
 use sim_plant::lockstep::{Simulation, Start};
@@ -78,9 +80,35 @@ fn pose_from(frame: &MocapSample, sequence: u64) -> Pose {
     )
 }
 
+/// One motion-capture frame with what the vehicle was doing when it was
+/// captured: what a flight log records.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrameRecord {
+    /// The frame as delivered (noise and latency applied; times in simulated s).
+    pub frame: MocapSample,
+    /// The firmware's motor PWM commands held at the capture time, counts.
+    pub motor_pwm: MotorPwm,
+    /// The plant's battery terminal voltage at the capture time, V.
+    pub battery_voltage_v: f64,
+}
+
+/// What the vehicle was doing at one physics step: (time s, motor command, battery V).
+type Held = (f64, MotorPwm, f64);
+
 /// Flies `setup`'s mission from the floor at the origin; `progress` is called
 /// with the simulated seconds flown, about once per simulated second.
-pub fn fly(setup: &FlightSetup, mut progress: impl FnMut(f64)) -> FlightTrace {
+pub fn fly(setup: &FlightSetup, progress: impl FnMut(f64)) -> FlightTrace {
+    fly_observed(setup, progress, |_| {})
+}
+
+/// [`fly`], calling `observe` with every motion-capture frame as it is
+/// delivered, paired with the motor commands and battery voltage of the
+/// instant it was captured.
+pub fn fly_observed(
+    setup: &FlightSetup,
+    mut progress: impl FnMut(f64),
+    mut observe: impl FnMut(&FrameRecord),
+) -> FlightTrace {
     let ground_z = setup.ground_z_m();
     let mut sim = Simulation::new(setup.plant, Start::OnFloor { x: 0.0, y: 0.0, yaw: 0.0 }, setup.seed);
     let mut controller =
@@ -96,6 +124,8 @@ pub fn fly(setup: &FlightSetup, mut progress: impl FnMut(f64)) -> FlightTrace {
     let mut measured_z = ground_z;
     let mut samples = Vec::with_capacity((total_steps / controller_every) as usize + 1);
     let (mut poses, mut ticks) = (0u64, 0u64);
+    // The last latency's worth of steps, to pair a delivered frame with its capture instant.
+    let mut held: VecDeque<Held> = VecDeque::new();
 
     for step in 0..total_steps {
         let t = sim.time_s();
@@ -123,7 +153,14 @@ pub fn fly(setup: &FlightSetup, mut progress: impl FnMut(f64)) -> FlightTrace {
             });
             ticks += 1;
         }
-        if let Some(frame) = sim.step() {
+        let delivered = sim.step();
+        held.push_back((sim.time_s(), sim.motor_command(), sim.plant().battery_voltage_v()));
+        if let Some(frame) = delivered {
+            while held.len() > 1 && held[0].0 < frame.capture_time_s - 1e-9 {
+                held.pop_front();
+            }
+            let (_, motor_pwm, battery_voltage_v) = held[0];
+            observe(&FrameRecord { frame, motor_pwm, battery_voltage_v });
             measured_z = frame.position.z;
             controller.observe_pose(&pose_from(&frame, poses));
             poses += 1;

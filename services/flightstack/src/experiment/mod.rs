@@ -4,6 +4,7 @@
 mod flight;
 mod metrics;
 mod plots;
+pub mod record;
 mod thesis_tables;
 
 use std::collections::BTreeMap;
@@ -16,7 +17,7 @@ use serde::Serialize;
 use sim_plant::plant_file::PlantConfig;
 use waypointer::{Mission, SegmentKind};
 
-pub use flight::{fly, FlightSetup, FlightTrace};
+pub use flight::{fly, FlightSetup, FlightTrace, TraceSample};
 pub use metrics::{KindSummary, SectionKind};
 
 /// One controller's scored flight.

@@ -1,0 +1,221 @@
+//! The candidate library: every effect and form of `sim_plant::effects`,
+//! with the parameters the lab fits, their starting values and bounds, and
+//! the reasons a candidate cannot be informed by the data at hand.
+
+use serde_json::{Map, Value};
+use sim_plant::effects::Effect;
+
+use crate::fit::Bound;
+
+/// One fitted parameter: a TOML key of the effect (and an index for arrays).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Param {
+    /// The effect's TOML key.
+    pub key: &'static str,
+    /// Index into an array-valued key.
+    pub index: Option<usize>,
+    /// Starting value.
+    pub initial: f64,
+    /// Search box and scale.
+    pub bound: Bound,
+}
+
+/// A candidate effect and form.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Candidate {
+    /// Effect id.
+    pub effect: &'static str,
+    /// Form, for effects that have several.
+    pub form: Option<&'static str>,
+    /// The fitted parameters.
+    pub params: Vec<Param>,
+    /// Fixed parameters written alongside (key, value).
+    pub fixed: Vec<(&'static str, Value)>,
+    /// Why the data cannot inform it, when it cannot.
+    pub skipped: Option<String>,
+}
+
+/// What the data offers, for starting values and skip reasons.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DataTraits {
+    /// Every sample has a battery voltage.
+    pub has_vbat: bool,
+    /// Mean battery voltage, V (when logged).
+    pub mean_vbat: f64,
+    /// 99th percentile of horizontal speed, m/s.
+    pub horizontal_speed_p99: f64,
+    /// Highest centre-of-mass height above the floor, m.
+    pub max_height_m: f64,
+    /// Lowest height above the floor seen in flight, m.
+    pub min_height_m: f64,
+    /// The floor, m, world z.
+    pub floor_z_m: f64,
+    /// Rotor radius, m.
+    pub rotor_radius_m: f64,
+}
+
+const fn bound(min: f64, max: f64, scale: f64) -> Bound {
+    Bound { min, max, scale }
+}
+
+fn param(key: &'static str, initial: f64, bound: Bound) -> Param {
+    Param { key, index: None, initial, bound }
+}
+
+fn per_axis(key: &'static str, initial: f64, b: Bound) -> Vec<Param> {
+    (0..3).map(|i| Param { key, index: Some(i), initial, bound: b }).collect()
+}
+
+/// Every candidate of the library, for `data`, skipping effect ids in `present`.
+pub fn library(data: &DataTraits, present: &[&str]) -> Vec<Candidate> {
+    let lateral = (data.horizontal_speed_p99 < 0.2)
+        .then(|| format!("no lateral motion (99 % of horizontal speeds below {:.2} m/s)", data.horizontal_speed_p99));
+    let near_floor = (data.min_height_m > 6.0 * data.rotor_radius_m)
+        .then(|| format!("the flights never come near the floor (lowest {:.2} m)", data.min_height_m));
+    let no_vbat = (!data.has_vbat).then(|| "the logs have no vbat column".to_string());
+    let ground = |form, params| Candidate { effect: "ground-effect", form: Some(form), params, fixed: vec![], skipped: near_floor.clone() };
+    let drag = |form, scale| Candidate {
+        effect: "drag",
+        form: Some(form),
+        params: per_axis("coefficients", scale * 0.1, bound(0.0, 10.0, scale)),
+        fixed: vec![],
+        skipped: lateral.clone(),
+    };
+    let ceiling_start = data.floor_z_m + data.max_height_m + 0.2;
+    let mut all = vec![
+        ground("linear", vec![param("slope", -0.0623, bound(-1.0, -1e-4, 0.05)), param("intercept", 1.1868, bound(1.0, 2.0, 0.1))]),
+        ground("two-rotor", vec![param("coefficient", 26.4, bound(4.5, 1e4, 10.0))]),
+        ground("cheeseman-bennett", vec![param("coefficient", 16.0, bound(4.5, 1e4, 10.0))]),
+        Candidate {
+            effect: "ceiling-effect",
+            form: None,
+            params: vec![
+                param("ceiling_z_m", ceiling_start, bound(data.floor_z_m + data.max_height_m, ceiling_start + 5.0, 0.3)),
+                param("coefficient", 0.0625, bound(1e-4, 0.249, 0.05)),
+            ],
+            fixed: vec![],
+            skipped: None,
+        },
+        drag("linear", 0.02),
+        drag("quadratic", 0.02),
+        Candidate {
+            effect: "battery-sag",
+            form: None,
+            params: vec![param("reference_voltage_v", if data.has_vbat { data.mean_vbat } else { 4.0 }, bound(2.5, 6.0, 0.5))],
+            fixed: vec![],
+            skipped: no_vbat,
+        },
+        Candidate {
+            effect: "motor-lag",
+            form: None,
+            params: vec![param("time_constant_s", 0.02, bound(1e-3, 0.5, 0.02))],
+            fixed: vec![],
+            skipped: None,
+        },
+        Candidate {
+            effect: "mass-offset",
+            form: None,
+            params: vec![param("mass_kg", 0.001, bound(-0.02, 0.05, 0.005))],
+            fixed: vec![],
+            skipped: None,
+        },
+        Candidate {
+            effect: "thrust-map",
+            form: None,
+            params: vec![param("scale_error", 0.0, bound(-0.5, 0.5, 0.05)), param("offset_error_n", 0.0, bound(-0.05, 0.05, 0.005))],
+            fixed: vec![],
+            skipped: None,
+        },
+    ];
+    for c in &mut all {
+        if present.contains(&c.effect) {
+            c.skipped = Some("the model already has this effect".to_string());
+        }
+    }
+    all
+}
+
+impl Candidate {
+    /// The candidate's name, `effect/form` or `effect`.
+    pub fn name(&self) -> String {
+        match self.form {
+            Some(form) => format!("{}/{form}", self.effect),
+            None => self.effect.to_string(),
+        }
+    }
+
+    /// Starting values.
+    pub fn initial(&self) -> Vec<f64> {
+        self.params.iter().map(|p| p.initial).collect()
+    }
+
+    /// Bounds.
+    pub fn bounds(&self) -> Vec<Bound> {
+        self.params.iter().map(|p| p.bound).collect()
+    }
+
+    /// The parameters as the effect's TOML keys: numbers, or arrays for per-axis keys.
+    pub fn params_json(&self, values: &[f64]) -> Map<String, Value> {
+        let mut map = Map::new();
+        for (key, value) in &self.fixed {
+            map.insert((*key).to_string(), value.clone());
+        }
+        for (p, v) in self.params.iter().zip(values) {
+            match p.index {
+                None => {
+                    map.insert(p.key.to_string(), Value::from(*v));
+                }
+                Some(i) => {
+                    let entry = map.entry(p.key.to_string()).or_insert_with(|| Value::Array(vec![]));
+                    if let Value::Array(items) = entry {
+                        items.resize(i + 1, Value::from(0.0));
+                        items[i] = Value::from(*v);
+                    }
+                }
+            }
+        }
+        map
+    }
+
+    /// The effect with parameters `values`, built through the same
+    /// deserializer that reads plant and model files.
+    pub fn effect(&self, values: &[f64]) -> Option<Effect> {
+        let mut table = self.params_json(values);
+        table.insert("id".into(), Value::from(self.effect));
+        if let Some(form) = self.form {
+            table.insert("form".into(), Value::from(form));
+        }
+        serde_json::from_value(Value::Object(table)).ok()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn traits() -> DataTraits {
+        DataTraits {
+            has_vbat: false,
+            mean_vbat: 0.0,
+            horizontal_speed_p99: 0.05,
+            max_height_m: 1.0,
+            min_height_m: 0.0,
+            floor_z_m: 0.0,
+            rotor_radius_m: 0.0225,
+        }
+    }
+
+    #[test]
+    fn every_candidate_builds_its_effect_and_skips_say_why() {
+        let all = library(&traits(), &["motor-lag"]);
+        assert_eq!(all.len(), 10);
+        for c in &all {
+            assert!(c.effect(&c.initial()).is_some(), "{} does not build", c.name());
+        }
+        let skipped = |name: &str| all.iter().find(|c| c.name() == name).unwrap().skipped.clone();
+        assert!(skipped("battery-sag").unwrap().contains("vbat"));
+        assert!(skipped("drag/linear").unwrap().contains("lateral"));
+        assert!(skipped("motor-lag").unwrap().contains("already"));
+        assert_eq!(skipped("ground-effect/linear"), None);
+    }
+}

@@ -1,0 +1,406 @@
+//! CSV flight logs: one file per flight.
+//!
+//! # The schema
+//!
+//! - A header line naming the columns; lines starting with `#` are comments
+//!   and may stand anywhere (before the header too); blank lines are skipped.
+//!   Fields may be padded with spaces.
+//! - Required columns, in any order:
+//!   - `t`: time, s (any origin);
+//!   - `x`, `y`, `z`: position, m, world frame with z up and the floor at z = 0;
+//!   - `qw`, `qx`, `qy`, `qz`: attitude quaternion, body to world (normalized
+//!     on reading; a zero or non-finite one is an error);
+//!   - `m1`, `m2`, `m3`, `m4`: motor PWM commands, counts 0..65535, motors
+//!     numbered as in the thesis.
+//! - Optional column `vbat`: battery voltage, V (an empty field means not
+//!   logged at that instant).
+//! - Other columns are ignored.
+//!
+//! Logs that name or scale their columns otherwise are read through a
+//! [`ColumnMap`] (`--columns MAP.toml`): other names, time in ms or us, PWM
+//! normalized to 0..1, a position offset.
+//!
+//! A value that is not a number, not finite, or a PWM outside 0..65535 (after
+//! scaling) is an error naming the file, line and column. Samples are never
+//! interpolated: the flight is split into segments (see
+//! [`crate::dataset::split_segments`]) wherever time steps back or jumps by
+//! more than [`GAP_MEDIAN_INTERVALS`] times the median sample interval, and at
+//! least [`MIN_GAP_S`].
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use csv::{ReaderBuilder, StringRecord, Trim};
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use sim_plant::vehicle::PWM_MAX;
+
+use crate::column_map::ColumnMap;
+use crate::dataset::{split_segments, Flight, LogSample};
+
+/// The columns every log must have, in the order written.
+pub const REQUIRED_COLUMNS: [&str; 12] = ["t", "x", "y", "z", "qw", "qx", "qy", "qz", "m1", "m2", "m3", "m4"];
+
+/// The columns a log may have.
+pub const OPTIONAL_COLUMNS: [&str; 1] = ["vbat"];
+
+/// A time step above this many median sample intervals starts a new segment.
+pub const GAP_MEDIAN_INTERVALS: f64 = 5.0;
+
+/// The smallest time step that counts as a gap, s.
+pub const MIN_GAP_S: f64 = 0.02;
+
+/// A quaternion with a norm below this is refused as zero.
+const MIN_QUATERNION_NORM: f64 = 1e-6;
+
+/// A log that could not be read or written.
+#[derive(Debug, thiserror::Error)]
+pub enum LogError {
+    /// The file could not be opened or read.
+    #[error("{file}: cannot read: {source}")]
+    Read {
+        /// The file.
+        file: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The file could not be written.
+    #[error("{file}: cannot write: {source}")]
+    Write {
+        /// The file.
+        file: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The text is not CSV (e.g. a row with another number of fields).
+    #[error("{file}: line {line}: {reason}")]
+    Syntax {
+        /// The file.
+        file: PathBuf,
+        /// Line number, from 1.
+        line: u64,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A required column is not in the header.
+    #[error("{file}: the header has no column {column}")]
+    MissingColumn {
+        /// The file.
+        file: PathBuf,
+        /// The column, as ours and (with a map) the log's name.
+        column: String,
+    },
+    /// A field holds a value that cannot be used.
+    #[error("{file}: line {line}, column {column}: {reason}")]
+    Value {
+        /// The file.
+        file: PathBuf,
+        /// Line number, from 1.
+        line: u64,
+        /// The column, as ours and (with a map) the log's name.
+        column: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The log has a header but no samples.
+    #[error("{file}: no samples after the header")]
+    Empty {
+        /// The file.
+        file: PathBuf,
+    },
+}
+
+/// Where each of our columns stands in the log's rows.
+struct Layout {
+    required: [usize; 12],
+    vbat: Option<usize>,
+}
+
+/// Reads one flight from a CSV log, through `map` when the log names or
+/// scales its columns otherwise.
+pub fn read_csv_log(path: &Path, map: Option<&ColumnMap>) -> Result<Flight, LogError> {
+    let identity = ColumnMap::default();
+    let map = map.unwrap_or(&identity);
+    let file = File::open(path).map_err(|source| LogError::Read { file: path.to_path_buf(), source })?;
+    let mut reader = ReaderBuilder::new().comment(Some(b'#')).trim(Trim::All).from_reader(file);
+    let headers = reader.headers().map_err(|e| csv_error(path, e))?.clone();
+    let layout = locate(&headers, map, path)?;
+    let mut record = StringRecord::new();
+    let mut samples = Vec::new();
+    while reader.read_record(&mut record).map_err(|e| csv_error(path, e))? {
+        let line = record.position().map_or(0, |p| p.line());
+        samples.push(Row { path, line, map, record: &record }.sample(&layout)?);
+    }
+    if samples.is_empty() {
+        return Err(LogError::Empty { file: path.to_path_buf() });
+    }
+    let name = path.display().to_string();
+    let max_gap_s = gap_threshold_s(&samples);
+    let (segments, notes) = split_segments(samples, max_gap_s, &name);
+    Ok(Flight { name, segments, notes })
+}
+
+/// The largest time step within a segment, s: [`GAP_MEDIAN_INTERVALS`] times
+/// the median forward step, and at least [`MIN_GAP_S`].
+pub fn gap_threshold_s(samples: &[LogSample]) -> f64 {
+    let mut steps: Vec<f64> = samples.windows(2).map(|w| w[1].t_s - w[0].t_s).filter(|dt| *dt > 0.0).collect();
+    if steps.is_empty() {
+        return MIN_GAP_S;
+    }
+    let middle = steps.len() / 2;
+    let (_, median, _) = steps.select_nth_unstable_by(middle, f64::total_cmp);
+    (GAP_MEDIAN_INTERVALS * *median).max(MIN_GAP_S)
+}
+
+fn csv_error(path: &Path, error: csv::Error) -> LogError {
+    let line = error.position().map_or(0, |p| p.line());
+    match error.into_kind() {
+        csv::ErrorKind::Io(source) => LogError::Read { file: path.to_path_buf(), source },
+        csv::ErrorKind::UnequalLengths { expected_len, len, .. } => LogError::Syntax {
+            file: path.to_path_buf(),
+            line,
+            reason: format!("{len} fields where the header has {expected_len}"),
+        },
+        csv::ErrorKind::Utf8 { err, .. } => {
+            LogError::Syntax { file: path.to_path_buf(), line, reason: format!("not UTF-8 text: {err}") }
+        }
+        other => LogError::Syntax { file: path.to_path_buf(), line, reason: format!("{other:?}") },
+    }
+}
+
+/// Our column `ours` as messages name it: with the log's name when mapped.
+fn column_label(ours: &str, map: &ColumnMap) -> String {
+    match map.mapped(ours) {
+        Some(theirs) => format!("`{ours}` (`{theirs}` in the log, mapped by {})", map.source.display()),
+        None => format!("`{ours}`"),
+    }
+}
+
+fn locate(headers: &StringRecord, map: &ColumnMap, path: &Path) -> Result<Layout, LogError> {
+    let find = |ours: &str| headers.iter().position(|h| h == map.log_name(ours));
+    let mut required = [0; 12];
+    for (slot, ours) in required.iter_mut().zip(REQUIRED_COLUMNS) {
+        *slot = find(ours)
+            .ok_or_else(|| LogError::MissingColumn { file: path.to_path_buf(), column: column_label(ours, map) })?;
+    }
+    Ok(Layout { required, vbat: find(OPTIONAL_COLUMNS[0]) })
+}
+
+/// One data row being read.
+struct Row<'a> {
+    path: &'a Path,
+    line: u64,
+    map: &'a ColumnMap,
+    record: &'a StringRecord,
+}
+
+impl Row<'_> {
+    fn error(&self, ours: &str, reason: String) -> LogError {
+        LogError::Value { file: self.path.to_path_buf(), line: self.line, column: column_label(ours, self.map), reason }
+    }
+
+    /// The finite number in our column `ours` at `index`.
+    fn number(&self, ours: &str, index: usize) -> Result<f64, LogError> {
+        let text = self.record.get(index).unwrap_or("");
+        match text.parse::<f64>() {
+            Ok(value) if value.is_finite() => Ok(value),
+            Ok(value) => Err(self.error(ours, format!("{value} is not a finite number"))),
+            Err(_) => Err(self.error(ours, format!("`{text}` is not a number"))),
+        }
+    }
+
+    fn sample(&self, layout: &Layout) -> Result<LogSample, LogError> {
+        let mut values = [0.0; 12];
+        for ((value, ours), &index) in values.iter_mut().zip(REQUIRED_COLUMNS).zip(&layout.required) {
+            *value = self.number(ours, index)?;
+        }
+        let offset = Vector3::from(self.map.position_offset_m);
+        let q = Quaternion::new(values[4], values[5], values[6], values[7]);
+        if q.norm() < MIN_QUATERNION_NORM {
+            return Err(self.error("qw", format!("the quaternion (qw, qx, qy, qz) = {:?} has zero norm", q.coords)));
+        }
+        let mut pwm = [0.0; 4];
+        for (i, p) in pwm.iter_mut().enumerate() {
+            let raw = values[8 + i];
+            *p = raw * self.map.pwm_unit.counts();
+            if !(0.0..=PWM_MAX).contains(p) {
+                let scaled = if raw == *p { String::new() } else { format!(" ({p} counts)") };
+                return Err(self.error(REQUIRED_COLUMNS[8 + i], format!("PWM {raw}{scaled} is outside 0..65535")));
+            }
+        }
+        let vbat = match layout.vbat {
+            Some(index) if !self.record.get(index).unwrap_or("").is_empty() => {
+                Some(self.number(OPTIONAL_COLUMNS[0], index)?)
+            }
+            _ => None,
+        };
+        Ok(LogSample {
+            t_s: values[0] * self.map.time_unit.seconds(),
+            position: Vector3::new(values[1], values[2], values[3]) + offset,
+            attitude: UnitQuaternion::from_quaternion(q),
+            pwm,
+            vbat,
+        })
+    }
+}
+
+/// Writes samples as a CSV log in the schema (every column, `vbat` empty
+/// where a sample has none).
+#[derive(Debug)]
+pub struct CsvLogWriter {
+    path: PathBuf,
+    out: BufWriter<File>,
+}
+
+impl CsvLogWriter {
+    /// Creates `path` with `comments` (one `# ` line each) and the header.
+    pub fn create(path: &Path, comments: &[String]) -> Result<Self, LogError> {
+        let file = File::create(path).map_err(|source| LogError::Write { file: path.to_path_buf(), source })?;
+        let mut writer = Self { path: path.to_path_buf(), out: BufWriter::new(file) };
+        for comment in comments {
+            writer.put(format_args!("# {comment}\n"))?;
+        }
+        let header = [&REQUIRED_COLUMNS[..], &OPTIONAL_COLUMNS[..]].concat().join(",");
+        writer.put(format_args!("{header}\n"))?;
+        Ok(writer)
+    }
+
+    /// Appends one row: time to 1 us, position to 1 um, quaternion to 1e-7,
+    /// PWM in whole counts, voltage to 0.1 mV.
+    pub fn write(&mut self, s: &LogSample) -> Result<(), LogError> {
+        let (p, q) = (s.position, s.attitude.quaternion());
+        let vbat = s.vbat.map(|v| format!("{v:.4}")).unwrap_or_default();
+        self.put(format_args!(
+            "{:.6},{:.6},{:.6},{:.6},{:.7},{:.7},{:.7},{:.7},{:.0},{:.0},{:.0},{:.0},{vbat}\n",
+            s.t_s, p.x, p.y, p.z, q.w, q.i, q.j, q.k, s.pwm[0], s.pwm[1], s.pwm[2], s.pwm[3]
+        ))
+    }
+
+    /// Flushes the file.
+    pub fn finish(mut self) -> Result<(), LogError> {
+        self.out.flush().map_err(|source| LogError::Write { file: self.path.clone(), source })
+    }
+
+    fn put(&mut self, text: std::fmt::Arguments) -> Result<(), LogError> {
+        self.out.write_fmt(text).map_err(|source| LogError::Write { file: self.path.clone(), source })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_files::TestDir;
+
+    const HEADER: &str = "t,x,y,z,qw,qx,qy,qz,m1,m2,m3,m4,vbat";
+
+    fn read(dir: &TestDir, name: &str, text: &str) -> Result<Flight, LogError> {
+        read_csv_log(&dir.write(name, text), None)
+    }
+
+    fn error(text: &str) -> String {
+        let dir = TestDir::new("csv-errors");
+        read(&dir, "bad.csv", text).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn reads_the_schema_with_comments_extra_columns_and_padding() {
+        let dir = TestDir::new("csv-happy");
+        let text = format!(
+            "# recorded in the lab\n{HEADER},note\n0.00, 0, 0, 0.015, 2, 0, 0, 0, 0, 0, 0, 0, 4.2, idle\n\
+             # a comment in the middle\n0.01,0.1,0.2,0.3,1,0,0,0,40000,40001,40002,40003,,x\n"
+        );
+        let flight = read(&dir, "ok.csv", &text).unwrap();
+        assert_eq!(flight.segments.len(), 1);
+        let [a, b] = &flight.segments[0].samples[..] else { panic!("two samples: {flight:?}") };
+        assert_eq!(a.attitude, UnitQuaternion::identity(), "normalized");
+        assert_eq!(a.vbat, Some(4.2));
+        assert_eq!(b.position, Vector3::new(0.1, 0.2, 0.3));
+        assert_eq!(b.pwm, [40000.0, 40001.0, 40002.0, 40003.0]);
+        assert_eq!(b.vbat, None);
+        assert!(!flight.has_vbat());
+    }
+
+    #[test]
+    fn a_column_map_renames_scales_and_offsets() {
+        let dir = TestDir::new("csv-map");
+        let map = dir.write(
+            "map.toml",
+            "[columns]\nt = \"time\"\nx = \"pos_x\"\nm1 = \"motor_1\"\nvbat = \"battery\"\n\
+             [units]\ntime = \"ms\"\npwm = \"normalized\"\nposition_offset_m = [0.0, 0.0, -0.02]\n",
+        );
+        let map = ColumnMap::load(&map).unwrap();
+        let log = dir.write(
+            "log.csv",
+            "time,pos_x,y,z,qw,qx,qy,qz,motor_1,m2,m3,m4,battery\n\
+             1000,0.5,0,0.1,1,0,0,0,0.5,1,0,0.25,3.9\n1010,0.5,0,0.1,1,0,0,0,0.5,1,0,0.25,3.9\n",
+        );
+        let flight = read_csv_log(&log, Some(&map)).unwrap();
+        let s = flight.segments[0].samples[1];
+        assert!((s.t_s - 1.01).abs() < 1e-12);
+        assert!((s.position - Vector3::new(0.5, 0.0, 0.08)).norm() < 1e-12);
+        assert_eq!(s.pwm, [32767.5, 65535.0, 0.0, 16383.75]);
+        assert!(flight.has_vbat());
+        let err = read_csv_log(&dir.write("plain.csv", &format!("{HEADER}\n")), Some(&map)).unwrap_err().to_string();
+        assert!(err.contains("plain.csv") && err.contains("`t` (`time` in the log, mapped by"), "{err}");
+        assert!(err.contains("map.toml"), "{err}");
+    }
+
+    #[test]
+    fn gaps_split_segments_with_a_note() {
+        let dir = TestDir::new("csv-gap");
+        let rows: String =
+            [0.0, 0.01, 0.02, 0.03, 0.5, 0.51].iter().map(|t| format!("{t},0,0,0,1,0,0,0,0,0,0,0,\n")).collect();
+        let flight = read(&dir, "gap.csv", &format!("{HEADER}\n{rows}")).unwrap();
+        assert_eq!(flight.segments.len(), 2);
+        assert!(flight.notes.iter().any(|n| n.contains("gap of 0.470 s")), "{:?}", flight.notes);
+        assert!((gap_threshold_s(&flight.segments[0].samples) - 0.05).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_missing_column_names_file_and_column() {
+        let err = error("t,x,y,z,qw,qx,qy,qz,m1,m2,m4\n");
+        assert!(err.contains("bad.csv") && err.contains("no column `m3`"), "{err}");
+    }
+
+    #[test]
+    fn bad_values_name_file_line_and_column() {
+        let row = |fields: &str| error(&format!("# comment\n{HEADER}\n0,0,0,0,1,0,0,0,0,0,0,0,4\n{fields}\n"));
+        let err = row("0.01,0,0,abc,1,0,0,0,0,0,0,0,4");
+        assert!(err.contains("bad.csv: line 4, column `z`: `abc` is not a number"), "{err}");
+        let err = row("0.01,0,0,0,1,0,0,0,0,0,NaN,0,4");
+        assert!(err.contains("line 4, column `m3`: NaN is not a finite number"), "{err}");
+        let err = row("0.01,0,0,0,1,0,0,0,0,70000,0,0,4");
+        assert!(err.contains("line 4, column `m2`: PWM 70000 is outside 0..65535"), "{err}");
+        let err = row("0.01,0,0,0,0,0,0,0,0,0,0,0,4");
+        assert!(err.contains("line 4, column `qw`") && err.contains("zero norm"), "{err}");
+        let err = row("0.01,0,0,0,inf,0,0,0,0,0,0,0,4");
+        assert!(err.contains("line 4, column `qw`: inf is not a finite number"), "{err}");
+        let err = row("0.01,0,0,0,1,0,0,0,0,0,0,0,inf");
+        assert!(err.contains("line 4, column `vbat`"), "{err}");
+        let err = row("0.01,0,0,0,1,0,0,0,0,0,0");
+        assert!(err.contains("bad.csv: line 4: 11 fields where the header has 13"), "{err}");
+        assert!(error(&format!("{HEADER}\n")).contains("no samples"));
+    }
+
+    #[test]
+    fn written_logs_read_back() {
+        let dir = TestDir::new("csv-write");
+        let path = dir.path("written.csv");
+        let sample = LogSample {
+            t_s: 1.5,
+            position: Vector3::new(0.1, -0.2, 0.3),
+            attitude: UnitQuaternion::from_euler_angles(0.1, 0.0, 0.5),
+            pwm: [1.0, 2.0, 3.0, 65535.0],
+            vbat: Some(3.95),
+        };
+        let mut writer = CsvLogWriter::create(&path, &["a test".to_string()]).unwrap();
+        writer.write(&sample).unwrap();
+        writer.write(&LogSample { t_s: 1.51, vbat: None, ..sample }).unwrap();
+        writer.finish().unwrap();
+        let flight = read_csv_log(&path, None).unwrap();
+        let back = flight.segments[0].samples[0];
+        assert!(back.attitude.angle_to(&sample.attitude) < 1e-6);
+        assert_eq!((back.t_s, back.position, back.pwm, back.vbat), (1.5, sample.position, sample.pwm, Some(3.95)));
+        assert_eq!(flight.segments[0].samples[1].vbat, None);
+    }
+}

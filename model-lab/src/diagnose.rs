@@ -1,0 +1,394 @@
+//! `diagnose`: where the model fails, which effect of the library is
+//! missing, and the verdict. Every candidate is fitted on training flights
+//! and scored on held-out flights (leave one flight out, or time blocks for a
+//! single flight), so a candidate only wins by predicting data it never saw.
+
+use nalgebra::Vector3;
+use serde::Serialize;
+use serde_json::{Map, Value};
+
+use crate::candidates::{library, Candidate, DataTraits};
+use crate::derivatives::Differentiated;
+use crate::evaluate::{residuals_at, thin};
+use crate::fit::least_squares;
+use crate::model_file::Model;
+use crate::regions::{find_regions, BinnedFeature, Region};
+use crate::stats::{autocorrelation, effective_n};
+
+/// Tunables of a diagnosis.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DiagnoseOptions {
+    /// Most samples a single fit uses (evenly spread), for speed.
+    pub max_fit_samples: usize,
+    /// Most folds.
+    pub max_folds: usize,
+    /// Length of the blocks the held-out improvement is tested over, s.
+    pub block_s: f64,
+    /// Smallest held-out reduction that counts, percent.
+    pub min_reduction_pct: f64,
+    /// Smallest z of the blocked improvement test that counts.
+    pub min_z: f64,
+    /// Penalty per fitted parameter in the ranking, percentage points.
+    pub penalty_per_param_pct: f64,
+}
+
+impl Default for DiagnoseOptions {
+    fn default() -> Self {
+        Self {
+            max_fit_samples: 6000,
+            max_folds: 5,
+            block_s: 2.0,
+            min_reduction_pct: 2.0,
+            min_z: 3.0,
+            penalty_per_param_pct: 0.5,
+        }
+    }
+}
+
+/// The three verdicts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Verdict {
+    /// A candidate effect explains the error on held-out data.
+    MissingEffect,
+    /// Nothing reduces held-out error beyond noise, and the residual is noise.
+    Adequate,
+    /// Structure remains that no candidate explains.
+    Unexplained,
+}
+
+/// One scored candidate.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Ranked {
+    /// Effect id.
+    pub effect: &'static str,
+    /// Form, or null.
+    pub form: Option<&'static str>,
+    /// Parameters fitted on all data, as the effect's TOML keys.
+    pub params: Map<String, Value>,
+    /// One standard error of each parameter (autocorrelation-inflated).
+    pub param_uncertainty: Map<String, Value>,
+    /// Held-out force RMSE of the model as it is, N.
+    pub heldout_rmse_before: f64,
+    /// Held-out force RMSE with the candidate added, N.
+    pub heldout_rmse_after: f64,
+    /// 100 (1 - after / before).
+    pub reduction_pct: f64,
+    /// The reduction less the parameter penalty: the ranking key.
+    pub score_pct: f64,
+    /// z of the held-out improvement over blocks of time.
+    pub significance_z: f64,
+    /// Whether it reduces held-out error beyond noise.
+    pub significant: bool,
+}
+
+/// A candidate the data cannot inform.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Skipped {
+    /// Effect id.
+    pub effect: &'static str,
+    /// Form, or null.
+    pub form: Option<&'static str>,
+    /// Why.
+    pub reason: String,
+}
+
+/// The diagnosis.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Diagnosis {
+    /// The verdict.
+    pub verdict: Verdict,
+    /// One paragraph saying why.
+    pub explanation: String,
+    /// Regions of the envelope with a significant residual, largest share first.
+    pub regions: Vec<Region>,
+    /// Candidates by score, best first.
+    pub ranking: Vec<Ranked>,
+    /// Candidates not fitted, with the reason.
+    pub skipped: Vec<Skipped>,
+    /// Held-out force RMSE of the model as it is, N.
+    pub heldout_rmse_before: f64,
+    /// The RMSE no model can remove (the differentiator's noise), N.
+    pub noise_floor_rmse_n: f64,
+    /// How the noise floor was estimated.
+    pub noise_floor_method: String,
+    /// How the data was split for held-out scoring.
+    pub validation: String,
+    /// Samples scored.
+    pub samples: usize,
+    /// Binned residuals per feature (for the report's plots).
+    #[serde(skip)]
+    pub binned: Vec<BinnedFeature>,
+}
+
+/// Progress of a diagnosis: fits done out of fits planned.
+pub type Progress<'a> = &'a (dyn Fn(usize, usize) + Sync);
+
+/// Diagnoses `model` against the differentiated flights `data`.
+pub fn diagnose(model: &Model, data: &Differentiated, options: &DiagnoseOptions, progress: Progress) -> Diagnosis {
+    let samples = &data.samples;
+    let base = model.force_model_with(&[]);
+    let all: Vec<usize> = (0..samples.len()).collect();
+    let base_residuals = residuals_at(&base, data, &all);
+    let weight = model.vehicle.weight_n();
+    let (binned, regions) = find_regions(samples, &base_residuals, model.floor_z_m, weight);
+
+    let traits = data_traits(model, data);
+    let present: Vec<&str> = model.effects.iter().map(|e| e.id()).collect();
+    let (fitted, skipped): (Vec<Candidate>, Vec<Candidate>) =
+        library(&traits, &present).into_iter().partition(|c| c.skipped.is_none());
+    let (folds, validation) = assign_folds(data, options.max_folds);
+    let blocks: Vec<(usize, i64)> =
+        samples.iter().map(|s| (s.flight, (s.time_in_flight_s / options.block_s).floor() as i64)).collect();
+
+    let total_fits = fitted.len() * (folds.len() + 1);
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let tick = || progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1, total_fits);
+    let context = ScoreContext { model, data, options, folds: &folds, blocks: &blocks, base_residuals: &base_residuals };
+    // Two threads (this machine's cores), candidates dealt out alternately.
+    let (evens, odds): (Vec<&Candidate>, Vec<&Candidate>) = {
+        let (a, b): (Vec<_>, Vec<_>) = fitted.iter().enumerate().partition(|(i, _)| i % 2 == 0);
+        (a.into_iter().map(|(_, c)| c).collect(), b.into_iter().map(|(_, c)| c).collect())
+    };
+    let (context, tick) = (&context, &tick);
+    let mut ranking: Vec<Ranked> = std::thread::scope(|scope| {
+        let other = scope.spawn(move || evens.into_iter().map(|c| context.score(c, tick)).collect::<Vec<_>>());
+        let mut out: Vec<Ranked> = odds.into_iter().map(|c| context.score(c, tick)).collect();
+        out.extend(other.join().expect("a scoring thread panicked"));
+        out
+    });
+    ranking.sort_by(|a, b| b.score_pct.total_cmp(&a.score_pct));
+
+    let noise_floor = model.force_model_with(&[]).total_mass_kg()
+        * data.acceleration_noise_m_s2.iter().map(|s| s * s).sum::<f64>().sqrt();
+    let heldout_rmse_before = rms_of(&base_residuals);
+    let (verdict, explanation) = verdict(&ranking, &regions, heldout_rmse_before, noise_floor);
+    Diagnosis {
+        verdict,
+        explanation,
+        regions,
+        ranking,
+        skipped: skipped
+            .into_iter()
+            .map(|c| Skipped { effect: c.effect, form: c.form, reason: c.skipped.unwrap_or_default() })
+            .collect(),
+        heldout_rmse_before,
+        noise_floor_rmse_n: noise_floor,
+        noise_floor_method: format!(
+            "position noise from the scatter about the local quadratic fits ({:.2e}, {:.2e}, {:.2e} m), through the \
+             differentiator's own weights to acceleration noise, times the mass",
+            data.position_noise_m[0], data.position_noise_m[1], data.position_noise_m[2]
+        ),
+        validation,
+        samples: samples.len(),
+        binned,
+    }
+}
+
+fn rms_of(residuals: &[Vector3<f64>]) -> f64 {
+    crate::residual::rms(residuals)
+}
+
+struct ScoreContext<'a> {
+    model: &'a Model,
+    data: &'a Differentiated,
+    options: &'a DiagnoseOptions,
+    folds: &'a [Vec<usize>],
+    blocks: &'a [(usize, i64)],
+    base_residuals: &'a [Vector3<f64>],
+}
+
+impl ScoreContext<'_> {
+    /// Fits `candidate` on `indices` and returns its parameters, standard errors and residual autocorrelation.
+    fn fit(&self, candidate: &Candidate, indices: &[usize]) -> (Vec<f64>, Option<Vec<f64>>, f64) {
+        let train = thin(indices, self.options.max_fit_samples);
+        let residual_fn = |theta: &[f64], out: &mut Vec<f64>| {
+            out.clear();
+            match candidate.effect(theta) {
+                Some(effect) => {
+                    let model = self.model.force_model_with(&[effect]);
+                    out.extend(residuals_at(&model, self.data, &train).iter().flat_map(|r| [r.x, r.y, r.z]));
+                }
+                None => out.resize(train.len() * 3, 1e6),
+            }
+        };
+        let fit = least_squares(residual_fn, &candidate.initial(), &candidate.bounds());
+        let mut scratch = Vec::new();
+        residual_fn(&fit.params, &mut scratch);
+        let rho = autocorrelation(&scratch, 3);
+        (fit.params, fit.standard_errors, rho)
+    }
+
+    fn score(&self, candidate: &Candidate, tick: &dyn Fn()) -> Ranked {
+        let samples = &self.data.samples;
+        let mut after_sq = vec![0.0; samples.len()];
+        for fold in self.folds {
+            let training: Vec<usize> = {
+                let mut held = vec![false; samples.len()];
+                fold.iter().for_each(|&i| held[i] = true);
+                (0..samples.len()).filter(|&i| !held[i]).collect()
+            };
+            let (theta, _, _) = self.fit(candidate, &training);
+            if let Some(effect) = candidate.effect(&theta) {
+                let model = self.model.force_model_with(&[effect]);
+                for (&i, r) in fold.iter().zip(residuals_at(&model, self.data, fold)) {
+                    after_sq[i] = r.norm_squared();
+                }
+            }
+            tick();
+        }
+        let all: Vec<usize> = (0..samples.len()).collect();
+        let (theta, errors, rho) = self.fit(candidate, &all);
+        tick();
+        let before_sq: Vec<f64> = self.base_residuals.iter().map(|r| r.norm_squared()).collect();
+        let n = samples.len().max(1) as f64;
+        let before = (before_sq.iter().sum::<f64>() / n).sqrt();
+        let after = (after_sq.iter().sum::<f64>() / n).sqrt();
+        let reduction_pct = if before > 0.0 { 100.0 * (1.0 - after / before) } else { 0.0 };
+        let z = blocked_improvement_z(self.blocks, &before_sq, &after_sq);
+        let inflation = (self.options.max_fit_samples.min(samples.len()) as f64
+            / effective_n(self.options.max_fit_samples.min(samples.len()), rho))
+        .sqrt();
+        let uncertainty: Vec<f64> =
+            errors.map(|e| e.iter().map(|v| v * inflation).collect()).unwrap_or_else(|| vec![f64::NAN; theta.len()]);
+        let significant = reduction_pct >= self.options.min_reduction_pct && z >= self.options.min_z;
+        Ranked {
+            effect: candidate.effect,
+            form: candidate.form,
+            params: candidate.params_json(&theta),
+            param_uncertainty: candidate.params_json(&uncertainty),
+            heldout_rmse_before: before,
+            heldout_rmse_after: after,
+            reduction_pct,
+            score_pct: reduction_pct - self.options.penalty_per_param_pct * theta.len() as f64,
+            significance_z: z,
+            significant,
+        }
+    }
+}
+
+/// z of the mean per-block drop in squared error (before - after), blocks as independent units.
+fn blocked_improvement_z(blocks: &[(usize, i64)], before_sq: &[f64], after_sq: &[f64]) -> f64 {
+    let mut sums: std::collections::BTreeMap<(usize, i64), f64> = std::collections::BTreeMap::new();
+    for ((block, b), a) in blocks.iter().zip(before_sq).zip(after_sq) {
+        *sums.entry(*block).or_default() += b - a;
+    }
+    let d: Vec<f64> = sums.into_values().collect();
+    if d.len() < 3 {
+        return 0.0;
+    }
+    let mean = crate::stats::mean(&d);
+    let sd = (d.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (d.len() - 1) as f64).sqrt();
+    if sd <= 0.0 {
+        return 0.0;
+    }
+    mean / (sd / (d.len() as f64).sqrt())
+}
+
+/// Leave-one-flight-out folds (flights grouped into at most `max_folds`), or
+/// contiguous time blocks for a single flight.
+fn assign_folds(data: &Differentiated, max_folds: usize) -> (Vec<Vec<usize>>, String) {
+    let flights = data.samples.iter().map(|s| s.flight).max().map_or(0, |m| m + 1);
+    if flights >= 2 {
+        let k = flights.min(max_folds);
+        let mut folds = vec![Vec::new(); k];
+        for (i, s) in data.samples.iter().enumerate() {
+            folds[s.flight % k].push(i);
+        }
+        let how = if k == flights { "leave one flight out" } else { "flights grouped into folds, each left out in turn" };
+        (folds, format!("{how}: {k} folds over {flights} flights"))
+    } else {
+        let k = max_folds.max(2);
+        let n = data.samples.len();
+        let folds = (0..k).map(|f| (f * n / k..(f + 1) * n / k).collect()).collect();
+        (folds, format!("one flight: {k} contiguous time blocks, each left out in turn"))
+    }
+}
+
+fn data_traits(model: &Model, data: &Differentiated) -> DataTraits {
+    let samples = &data.samples;
+    let has_vbat = !samples.is_empty() && samples.iter().all(|s| s.vbat.is_some());
+    let mean_vbat = crate::stats::mean(&samples.iter().filter_map(|s| s.vbat).collect::<Vec<_>>());
+    let mut speeds: Vec<f64> = samples.iter().map(|s| s.velocity.xy().norm()).collect();
+    speeds.sort_by(f64::total_cmp);
+    let p99 = speeds.get((speeds.len() as f64 * 0.99) as usize).copied().unwrap_or(0.0);
+    let heights = samples.iter().map(|s| s.position.z - model.floor_z_m);
+    let (min_h, max_h) = heights.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), h| (lo.min(h), hi.max(h)));
+    DataTraits {
+        has_vbat,
+        mean_vbat,
+        horizontal_speed_p99: p99,
+        max_height_m: max_h.max(0.0),
+        min_height_m: min_h.max(0.0),
+        floor_z_m: model.floor_z_m,
+        rotor_radius_m: model.vehicle.geometry.rotor_radius_m,
+    }
+}
+
+/// Share of the error above the noise floor a winning candidate must remove
+/// for the verdict to name it (below it, most of the structure is unexplained).
+const MIN_EXPLAINED_SHARE: f64 = 0.25;
+/// A residual RMSE within this factor of the noise floor counts as noise.
+const NOISE_CONSISTENT_FACTOR: f64 = 1.3;
+
+fn verdict(ranking: &[Ranked], regions: &[Region], before: f64, floor: f64) -> (Verdict, String) {
+    let excess = (before * before - floor * floor).max(1e-300);
+    match ranking.iter().find(|r| r.significant) {
+        Some(best) => {
+            let explained = (before.powi(2) - best.heldout_rmse_after.powi(2)) / excess;
+            let name = best.form.map_or(best.effect.to_string(), |f| format!("{}/{f}", best.effect));
+            if explained >= MIN_EXPLAINED_SHARE {
+                (
+                    Verdict::MissingEffect,
+                    format!(
+                        "{name} cuts the held-out force RMSE from {:.4} N to {:.4} N ({:.1} %, z = {:.1}); it removes {:.0} % of \
+                         the error above the noise floor ({floor:.4} N).",
+                        best.heldout_rmse_before, best.heldout_rmse_after, best.reduction_pct, best.significance_z, 100.0 * explained.min(1.0)
+                    ),
+                )
+            } else {
+                (
+                    Verdict::Unexplained,
+                    format!(
+                        "the best candidate, {name}, removes only {:.0} % of the error above the noise floor; structure remains \
+                         that no effect of the library explains{}.",
+                        100.0 * explained,
+                        where_(regions)
+                    ),
+                )
+            }
+        }
+        None if before <= NOISE_CONSISTENT_FACTOR * floor || regions.is_empty() => (
+            Verdict::Adequate,
+            format!(
+                "no candidate reduces the held-out error beyond noise, and the residual ({before:.4} N RMS) is consistent with \
+                 the measurement noise floor ({floor:.4} N)."
+            ),
+        ),
+        None => (
+            Verdict::Unexplained,
+            format!(
+                "no candidate reduces the held-out error beyond noise, yet the residual ({before:.4} N RMS) is {:.1} times the \
+                 noise floor{}.",
+                before / floor,
+                where_(regions)
+            ),
+        ),
+    }
+}
+
+fn where_(regions: &[Region]) -> String {
+    match regions.first() {
+        Some(r) => format!(
+            "; it is largest where {} is {:.3} to {:.3} {} ({} residual {:+.4} N, {:+.1} % of weight)",
+            r.feature.name(),
+            r.from,
+            r.to,
+            r.unit,
+            r.component.name(),
+            r.mean_residual_n,
+            r.mean_residual_pct_weight
+        ),
+        None => String::new(),
+    }
+}

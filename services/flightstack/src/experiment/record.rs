@@ -1,0 +1,181 @@
+//! `flightstack sim record`: a mission flown several times in lockstep with a
+//! truth plant, each flight written as a log in the model lab's CSV schema
+//! (`model_lab::csv_log`), at the motion-capture rate, as a real lab's logger
+//! would write it:
+//!
+//! - `t`: the frame's capture time, s of simulated time (0 at the start);
+//! - `x, y, z, qw..qz`: the measured pose, with the plant's motion-capture
+//!   noise, rate and latency;
+//! - `m1..m4`: the firmware's motor PWM commands at the capture instant;
+//! - `vbat`: the plant's battery terminal voltage at the capture instant plus
+//!   Gaussian measurement noise of [`VBAT_NOISE_V`] (seeded).
+//!
+//! A log says nothing of the plant's effects: that is what the model lab must find.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use controller::{ControllerChoice, ControllerConfig};
+use model_lab::csv_log::CsvLogWriter;
+use model_lab::dataset::LogSample;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use sim_plant::plant_file::PlantConfig;
+use waypointer::Mission;
+
+use super::flight::{fly_observed, FlightSetup, FrameRecord};
+
+/// Standard deviation of the logged battery voltage's noise, V (the
+/// Crazyflie's `pm.vbat` reads to about 10 mV).
+pub const VBAT_NOISE_V: f64 = 0.005;
+
+/// Mixed into the seed of the voltage noise so it draws apart from the sensors.
+const VBAT_SEED_SALT: u64 = 0x7662_6174_5f6e_6f69;
+
+/// Horizontal speed is estimated over this time span, s.
+const SPEED_SPAN_S: f64 = 0.1;
+
+/// What to record.
+#[derive(Debug, Clone)]
+pub struct Recording<'a> {
+    /// The truth plant.
+    pub plant: &'a PlantConfig,
+    /// The mission flown by every flight.
+    pub mission: &'a Mission,
+    /// The controller file.
+    pub controller: ControllerConfig,
+    /// Which altitude law.
+    pub choice: ControllerChoice,
+    /// Seed of flight 0; flight i uses seed + i.
+    pub seed: u64,
+}
+
+/// One written log and what it spans.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WrittenLog {
+    /// The file.
+    pub path: PathBuf,
+    /// Motion-capture frames (rows).
+    pub frames: usize,
+    /// Time covered, s.
+    pub duration_s: f64,
+    /// Lowest and highest measured z, m.
+    pub z_m: (f64, f64),
+    /// Highest horizontal speed of the measured positions over 0.1 s, m/s.
+    pub max_horizontal_speed_m_s: f64,
+    /// Lowest and highest commanded thrust (nominal thrust map) over the vehicle's weight.
+    pub thrust_over_weight: (f64, f64),
+    /// Lowest and highest logged battery voltage, V.
+    pub vbat_v: (f64, f64),
+}
+
+/// The log file of flight `index` in `dir`: `flight-000.csv`, ...
+pub fn log_path(dir: &Path, index: u32) -> PathBuf {
+    dir.join(format!("flight-{index:03}.csv"))
+}
+
+/// Flies flight `index` of `recording` and writes its log to `path`;
+/// `progress` receives the simulated seconds flown.
+pub fn record_flight(
+    recording: &Recording,
+    index: u32,
+    path: &Path,
+    progress: impl FnMut(f64),
+) -> anyhow::Result<WrittenLog> {
+    let seed = recording.seed.wrapping_add(u64::from(index));
+    let setup = FlightSetup {
+        plant: recording.plant,
+        controller: recording.controller.clone(),
+        choice: recording.choice,
+        mission: recording.mission,
+        seed,
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ VBAT_SEED_SALT);
+    let noise = Normal::new(0.0, VBAT_NOISE_V).expect("a positive standard deviation");
+    let mut samples = Vec::new();
+    fly_observed(&setup, progress, |r: &FrameRecord| {
+        samples.push(LogSample {
+            t_s: r.frame.capture_time_s,
+            position: r.frame.position,
+            attitude: r.frame.attitude,
+            pwm: r.motor_pwm.map(f64::from),
+            vbat: Some(r.battery_voltage_v + noise.sample(&mut rng)),
+        });
+    });
+    let comments = [
+        format!(
+            "flightstack sim record: mission {}, controller {}, seed {seed}, flight {index}",
+            recording.mission.name().unwrap_or("(unnamed)"),
+            recording.choice.name()
+        ),
+        "t: capture time (s); x y z (m, world, z up); qw qx qy qz (body to world); m1..m4 PWM; vbat (V)".to_string(),
+    ];
+    let mut writer = CsvLogWriter::create(path, &comments)?;
+    for sample in &samples {
+        writer.write(sample)?;
+    }
+    writer.finish()?;
+    summarize(path, &samples, recording.plant).with_context(|| format!("{}: no frames recorded", path.display()))
+}
+
+fn summarize(path: &Path, samples: &[LogSample], plant: &PlantConfig) -> Option<WrittenLog> {
+    let (first, last) = (samples.first()?, samples.last()?);
+    let range = |values: &mut dyn Iterator<Item = f64>| {
+        values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)))
+    };
+    let span = ((SPEED_SPAN_S * plant.mocap.rate_hz).round() as usize).max(1);
+    let max_horizontal_speed_m_s = samples
+        .windows(span + 1)
+        .map(|w| (w[span].position - w[0].position).xy().norm() / (w[span].t_s - w[0].t_s))
+        .fold(0.0, f64::max);
+    let thrust_map = &plant.vehicle.thrust_map;
+    let thrust = |s: &LogSample| s.pwm.iter().map(|&p| thrust_map.thrust_n(p).max(0.0)).sum::<f64>();
+    Some(WrittenLog {
+        path: path.to_path_buf(),
+        frames: samples.len(),
+        duration_s: last.t_s - first.t_s,
+        z_m: range(&mut samples.iter().map(|s| s.position.z)),
+        max_horizontal_speed_m_s,
+        thrust_over_weight: range(&mut samples.iter().map(|s| thrust(s) / plant.vehicle.weight_n())),
+        vbat_v: range(&mut samples.iter().filter_map(|s| s.vbat)),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_recorded_flight_reads_back_at_the_mocap_rate_with_nothing_of_the_plant() {
+        let text = "name = \"hop\"\n[[segment]]\nkind = \"idle\"\nduration_s = 1.0\n\
+                    [[segment]]\nkind = \"takeoff\"\nheight_m = 0.3\nduration_s = 3.0\n";
+        let mission = Mission::from_toml(text, "hop.toml").unwrap();
+        let plant = PlantConfig::thesis_default();
+        let recording = Recording {
+            plant: &plant,
+            mission: &mission,
+            controller: ControllerConfig::thesis(),
+            choice: ControllerChoice::Pid,
+            seed: 7,
+        };
+        let dir = std::env::temp_dir().join(format!("flightstack-record-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = log_path(&dir, 0);
+        let written = record_flight(&recording, 0, &path, |_| {}).unwrap();
+        let flight = model_lab::csv_log::read_csv_log(&path, None).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert_eq!(flight.segments.len(), 1, "{:?}", flight.notes);
+        assert_eq!(flight.len(), written.frames);
+        assert!((written.frames as f64 - 4.0 * plant.mocap.rate_hz).abs() <= 2.0, "{written:?}");
+        assert!(!text.contains("ground") && !text.contains("thesis-ground-effect"), "the log names the plant");
+        let samples = &flight.segments[0].samples;
+        assert_eq!(samples[0].pwm, [0.0; 4], "motors off while idle");
+        let last = samples.last().unwrap();
+        assert!((last.position.z - 0.315).abs() < 0.02 && last.pwm.iter().all(|&p| p > 30000.0), "{last:?}");
+        let nominal = sim_plant::plant::NOMINAL_BATTERY_VOLTAGE_V;
+        assert!(samples.iter().all(|s| (s.vbat.unwrap() - nominal).abs() < 6.0 * VBAT_NOISE_V));
+        assert!(written.max_horizontal_speed_m_s < 0.05 && written.z_m.1 > 0.3, "{written:?}");
+    }
+}

@@ -1,0 +1,101 @@
+//! What `flightstack launch` watches on the bus while the processes fly: the
+//! statistics of every stream of a vehicle, and the flight trace (height,
+//! command, reference, weights at the controller's rate) that the
+//! experiment's scoring reads.
+
+use std::collections::BTreeMap;
+
+use ipc_types::{BusError, BusNode, FlightPhase, Pose, PositionCommand, Stream};
+use recorder::{AnySample, AnySubscriber, StreamStats};
+
+use crate::experiment::TraceSample;
+
+/// One vehicle's streams as `launch` sees them.
+#[derive(Debug)]
+pub struct VehicleMonitor {
+    /// The vehicle's name.
+    pub name: String,
+    subscribers: Vec<AnySubscriber>,
+    /// Statistics per stream.
+    pub stats: BTreeMap<&'static str, StreamStats>,
+    /// The flight trace, from the mission start on (s since then).
+    pub trace: Vec<TraceSample>,
+    /// Largest motion-capture latency seen, s.
+    pub max_pose_latency_s: f64,
+    /// The controller's deadline misses so far.
+    pub deadline_misses: u64,
+    /// Bus time of the first position command (the mission start), ns.
+    pub mission_start_ns: Option<u64>,
+    ground_z_m: f64,
+    pose: Option<Pose>,
+    command: Option<PositionCommand>,
+    thrust_pwm: f64,
+}
+
+impl VehicleMonitor {
+    /// Subscribes to every stream of `vehicle`, whose pose rests at `ground_z_m` (m) on the floor.
+    pub fn open(node: &BusNode, vehicle: &str, ground_z_m: f64) -> Result<Self, BusError> {
+        let subscribers =
+            Stream::all().iter().map(|&s| AnySubscriber::open(node, vehicle, s)).collect::<Result<_, _>>()?;
+        Ok(Self {
+            name: vehicle.to_owned(),
+            subscribers,
+            stats: BTreeMap::new(),
+            trace: Vec::new(),
+            max_pose_latency_s: 0.0,
+            deadline_misses: 0,
+            mission_start_ns: None,
+            ground_z_m,
+            pose: None,
+            command: None,
+            thrust_pwm: 0.0,
+        })
+    }
+
+    /// Takes every queued sample of every stream.
+    pub fn poll(&mut self) -> Result<(), BusError> {
+        let mut received = Vec::new();
+        for subscriber in &self.subscribers {
+            subscriber.drain(|s| received.push(s))?;
+        }
+        for sample in received {
+            self.observe(sample);
+        }
+        Ok(())
+    }
+
+    fn observe(&mut self, sample: AnySample) {
+        self.stats.entry(sample.stream().suffix()).or_default().observe(&sample.header());
+        match sample {
+            AnySample::Pose(pose) => {
+                self.max_pose_latency_s = self.max_pose_latency_s.max(f64::from(pose.latency_s));
+                if pose.is_tracking_valid() {
+                    self.pose = Some(pose);
+                }
+            }
+            AnySample::PositionCommand(command) => {
+                self.mission_start_ns.get_or_insert(command.header.timestamp_ns);
+                self.command = Some(command);
+            }
+            AnySample::AttitudeSetpoint(setpoint) => self.thrust_pwm = f64::from(setpoint.thrust_pwm),
+            AnySample::ControllerTelemetry(telemetry) => {
+                self.deadline_misses = telemetry.deadline_misses;
+                let (Some(start), Some(pose), Some(command)) = (self.mission_start_ns, self.pose, self.command) else {
+                    return;
+                };
+                let weights: Vec<f64> = telemetry.used_adaptive_weights().iter().map(|&w| f64::from(w)).collect();
+                self.trace.push(TraceSample {
+                    t_s: telemetry.header.timestamp_ns.saturating_sub(start) as f64 * 1e-9,
+                    height_m: pose.position_m[2] - self.ground_z_m,
+                    true_position_m: pose.position_m,
+                    height_cmd_m: command.position_m[2] - self.ground_z_m,
+                    reference_height_m: (!weights.is_empty()).then_some(f64::from(telemetry.reference_model[0])),
+                    weights,
+                    thrust_pwm: self.thrust_pwm,
+                    phase: command.phase().unwrap_or(FlightPhase::Idle),
+                });
+            }
+            AnySample::VehicleTelemetry(_) | AnySample::FlightEvent(_) | AnySample::Heartbeat(_) => {}
+        }
+    }
+}

@@ -1,0 +1,140 @@
+//! The launched OS processes: finding their binaries next to `flightstack`,
+//! starting them with their logs prefixed and forwarded, and stopping them
+//! (SIGTERM, then SIGKILL after a grace period). Each child also gets
+//! SIGTERM if `flightstack` itself dies.
+
+use std::io::{BufRead, BufReader, Read};
+use std::os::unix::process::CommandExt;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context};
+
+/// The process binaries `flightstack launch` starts.
+pub const BINARIES: [&str; 5] = ["sim-plant", "mocap", "controller", "waypointer", "recorder"];
+
+/// How long a process may take to stop after SIGTERM before it is killed.
+pub const STOP_GRACE: Duration = Duration::from_secs(5);
+
+/// The directory holding the process binaries: the one `flightstack` runs
+/// from. When it misses some and `flightstack` runs under `cargo run`
+/// (`$CARGO` set), they are built first with the same cargo profile.
+pub fn binary_dir() -> anyhow::Result<PathBuf> {
+    let exe = std::env::current_exe().context("locate the flightstack executable")?;
+    let dir = exe.parent().context("the flightstack executable has no directory")?.to_owned();
+    let missing: Vec<&str> = BINARIES.iter().copied().filter(|b| !dir.join(b).is_file()).collect();
+    if missing.is_empty() {
+        return Ok(dir);
+    }
+    let profile = dir.file_name().and_then(|n| n.to_str()).unwrap_or("debug");
+    let packages = ["sim-plant", "mocap", "controller", "waypointer", "recorder"];
+    let mut build = vec!["build".to_owned(), "--profile".to_owned(), cargo_profile(profile).to_owned()];
+    build.extend(packages.iter().flat_map(|p| ["-p".to_owned(), (*p).to_owned()]));
+    match std::env::var_os("CARGO") {
+        Some(cargo) => {
+            eprintln!("building the process binaries ({}): cargo {}", missing.join(", "), build.join(" "));
+            let status = Command::new(cargo).args(&build).status().context("run cargo build")?;
+            if !status.success() {
+                bail!("cargo {} failed: {status}", build.join(" "));
+            }
+            Ok(dir)
+        }
+        None => bail!(
+            "process binaries {} are missing from {}; build them with `cargo {}`",
+            missing.join(", "),
+            dir.display(),
+            build.join(" ")
+        ),
+    }
+}
+
+/// The cargo profile whose output directory is `dir_name`.
+fn cargo_profile(dir_name: &str) -> &str {
+    match dir_name {
+        "debug" => "dev",
+        other => other,
+    }
+}
+
+/// One started process.
+#[derive(Debug)]
+pub struct Launched {
+    /// Label of its log lines, e.g. `cf1/controller`.
+    pub label: String,
+    child: Child,
+    status: Option<ExitStatus>,
+}
+
+impl Launched {
+    /// Starts `binary` from `dir` with `args`, forwarding its stdout and
+    /// stderr line by line to stderr as `[label] line`.
+    pub fn start(dir: &Path, binary: &str, label: String, args: &[String]) -> anyhow::Result<Self> {
+        let mut command = Command::new(dir.join(binary));
+        command.args(args).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped());
+        // SAFETY: prctl(PR_SET_PDEATHSIG) is async-signal-safe and touches
+        // only the calling (child) process.
+        unsafe {
+            command.pre_exec(|| {
+                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+                Ok(())
+            });
+        }
+        let mut child = command.spawn().with_context(|| format!("start {}", dir.join(binary).display()))?;
+        forward(child.stdout.take(), label.clone());
+        forward(child.stderr.take(), label.clone());
+        Ok(Self { label, child, status: None })
+    }
+
+    /// The exit status if the process has ended.
+    pub fn poll(&mut self) -> Option<ExitStatus> {
+        if self.status.is_none() {
+            self.status = self.child.try_wait().ok().flatten();
+        }
+        self.status
+    }
+
+    /// Sends SIGTERM (unless the process has ended already).
+    pub fn terminate(&mut self) {
+        if self.poll().is_none() {
+            // SAFETY: kill(2) on our own child's pid, which is not reaped yet.
+            unsafe {
+                libc::kill(self.child.id() as libc::pid_t, libc::SIGTERM);
+            }
+        }
+    }
+
+    /// Waits until `deadline` for the process to end, then kills it; returns its status.
+    pub fn finish(&mut self, deadline: Instant) -> ExitStatus {
+        while self.poll().is_none() && Instant::now() < deadline {
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        if let Some(status) = self.poll() {
+            return status;
+        }
+        eprintln!("[{}] did not stop within {STOP_GRACE:?}; killing it", self.label);
+        let _ = self.child.kill();
+        let status = self.child.wait().expect("wait for a killed child");
+        self.status = Some(status);
+        status
+    }
+}
+
+impl Drop for Launched {
+    fn drop(&mut self) {
+        if self.poll().is_none() {
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+        }
+    }
+}
+
+/// Forwards `pipe`'s lines to stderr as `[label] line` on a thread of its own.
+fn forward(pipe: Option<impl Read + Send + 'static>, label: String) {
+    let Some(pipe) = pipe else { return };
+    std::thread::spawn(move || {
+        for line in BufReader::new(pipe).lines().map_while(Result::ok) {
+            eprintln!("[{label}] {line}");
+        }
+    });
+}

@@ -1,0 +1,196 @@
+//! Launch profiles: which processes fly which vehicles, with which
+//! controller, mission and plant (or radio). TOML; paths are relative to the
+//! profile file; every error names the file and the key.
+
+use std::net::{IpAddr, Ipv4Addr, SocketAddr};
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context};
+use controller::{ControllerChoice, ControllerConfig};
+use serde::Deserialize;
+use sim_plant::plant_file::PlantConfig;
+use waypointer::Mission;
+
+/// The profile `flightstack launch` uses without one, relative to the repository.
+pub const DEFAULT_PROFILE: &str = "deploy/sim.toml";
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ProfileFile {
+    #[serde(rename = "vehicle")]
+    vehicles: Vec<VehicleFile>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct VehicleFile {
+    name: String,
+    controller: String,
+    controller_config: Option<PathBuf>,
+    mission: PathBuf,
+    plant: Option<PathBuf>,
+    radio: Option<String>,
+    #[serde(default = "default_rigid_body")]
+    rigid_body_id: i32,
+    #[serde(default = "default_seed")]
+    seed: u64,
+    mocap: MocapFile,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MocapFile {
+    listen: SocketAddr,
+    #[serde(default = "localhost")]
+    server: IpAddr,
+    multicast: Option<Ipv4Addr>,
+}
+
+fn default_rigid_body() -> i32 {
+    1
+}
+fn default_seed() -> u64 {
+    1
+}
+fn localhost() -> IpAddr {
+    IpAddr::V4(Ipv4Addr::LOCALHOST)
+}
+
+/// One vehicle of a profile, its files loaded and checked.
+#[derive(Debug, Clone)]
+pub struct VehicleProfile {
+    /// Vehicle name (the streams' `<vehicle>/` part).
+    pub name: String,
+    /// Altitude law.
+    pub choice: ControllerChoice,
+    /// The controller file, if one is named (else the thesis's).
+    pub controller_file: Option<PathBuf>,
+    /// The loaded controller configuration.
+    pub controller: ControllerConfig,
+    /// The mission file.
+    pub mission_file: PathBuf,
+    /// The loaded mission.
+    pub mission: Mission,
+    /// The plant file the simulator flies.
+    pub plant_file: PathBuf,
+    /// The loaded plant.
+    pub plant: PlantConfig,
+    /// Motive's streaming id of the rigid body.
+    pub rigid_body_id: i32,
+    /// Seed of the simulator's sensor noise.
+    pub seed: u64,
+    /// Where the mocap process receives NatNet data.
+    pub mocap_listen: SocketAddr,
+    /// The NatNet server whose datagrams count.
+    pub mocap_server: IpAddr,
+    /// The multicast group, if Motive multicasts.
+    pub mocap_multicast: Option<Ipv4Addr>,
+}
+
+/// A loaded launch profile.
+#[derive(Debug, Clone)]
+pub struct Profile {
+    /// The file it came from.
+    pub source: PathBuf,
+    /// The vehicles, each with its own processes.
+    pub vehicles: Vec<VehicleProfile>,
+}
+
+impl Profile {
+    /// Loads and checks `file`, and every file it names.
+    pub fn load(file: &Path) -> anyhow::Result<Self> {
+        let text = std::fs::read_to_string(file).with_context(|| format!("read profile {}", file.display()))?;
+        let parsed: ProfileFile = toml::from_str(&text).with_context(|| format!("profile {}", file.display()))?;
+        let dir = file.parent().unwrap_or(Path::new("."));
+        if parsed.vehicles.is_empty() {
+            bail!("profile {}: key `vehicle`: at least one [[vehicle]] is needed", file.display());
+        }
+        let vehicles = parsed
+            .vehicles
+            .into_iter()
+            .enumerate()
+            .map(|(i, v)| resolve(v, dir).with_context(|| format!("profile {}: vehicle[{i}]", file.display())))
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        for (i, v) in vehicles.iter().enumerate() {
+            if vehicles[..i].iter().any(|w| w.name == v.name || w.mocap_listen == v.mocap_listen) {
+                bail!("profile {}: vehicle[{i}]: name and mocap.listen must differ between vehicles", file.display());
+            }
+        }
+        Ok(Self { source: file.to_owned(), vehicles })
+    }
+}
+
+fn resolve(v: VehicleFile, dir: &Path) -> anyhow::Result<VehicleProfile> {
+    ipc_types::validate_vehicle_name(&v.name).context("key `name`")?;
+    let choice = ControllerChoice::parse(&v.controller)
+        .with_context(|| format!("key `controller`: {:?} is none of pid, mrac-linear, mrac-rbf", v.controller))?;
+    if let Some(uri) = &v.radio {
+        bail!("key `radio`: {uri:?}: the radio link is not built yet; use `plant` to fly the simulator");
+    }
+    let plant_file = dir.join(v.plant.context("key `plant`: missing (the simulator is the only vehicle link so far)")?);
+    let plant = PlantConfig::load(&plant_file).context("key `plant`")?;
+    let controller_file = v.controller_config.map(|f| dir.join(f));
+    let controller = match &controller_file {
+        Some(f) => ControllerConfig::load(f).context("key `controller_config`")?,
+        None => ControllerConfig::thesis(),
+    };
+    let mission_file = dir.join(&v.mission);
+    let mission = Mission::load(&mission_file).context("key `mission`")?;
+    Ok(VehicleProfile {
+        name: v.name,
+        choice,
+        controller_file,
+        controller,
+        mission_file,
+        mission,
+        plant_file,
+        plant,
+        rigid_body_id: v.rigid_body_id,
+        seed: v.seed,
+        mocap_listen: v.mocap.listen,
+        mocap_server: v.mocap.server,
+        mocap_multicast: v.mocap.multicast,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn write(name: &str, text: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("fs-profile-{}-{name}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("profile.toml");
+        std::fs::write(&file, text).unwrap();
+        file
+    }
+
+    #[test]
+    fn the_default_profile_loads() {
+        let file = crate::cli::repository_root().join(DEFAULT_PROFILE);
+        let profile = Profile::load(&file).unwrap();
+        assert_eq!(profile.vehicles.len(), 1);
+        assert_eq!(profile.vehicles[0].choice, ControllerChoice::MracRbf);
+        assert_eq!(profile.vehicles[0].mission.name(), Some("ground-effect-cycles"));
+    }
+
+    #[test]
+    fn errors_name_the_file_and_the_key() {
+        let bad_key = write("bad-key", "[[vehicle]]\nname = \"cf1\"\ncontroler = \"pid\"\n");
+        let error = format!("{:#}", Profile::load(&bad_key).unwrap_err());
+        assert!(error.contains("profile.toml") && error.contains("controler"), "{error}");
+
+        let root = crate::cli::repository_root();
+        let bad_controller = write(
+            "bad-controller",
+            &format!(
+                "[[vehicle]]\nname = \"cf1\"\ncontroller = \"lqr\"\nmission = \"{}\"\nplant = \"{}\"\n\
+                 mocap = {{ listen = \"127.0.0.1:1511\" }}\n",
+                root.join("deploy/missions/box.toml").display(),
+                root.join("deploy/plants/thesis-ground-effect.toml").display()
+            ),
+        );
+        let error = format!("{:#}", Profile::load(&bad_controller).unwrap_err());
+        assert!(error.contains("vehicle[0]") && error.contains("`controller`") && error.contains("lqr"), "{error}");
+    }
+}

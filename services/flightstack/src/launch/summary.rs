@@ -1,0 +1,145 @@
+//! The launch summary: per stream the count, rate and largest gap, per
+//! vehicle the tracking indices of the flight beside the lockstep
+//! experiment's for the same mission, controller and span; printed and as JSON.
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+
+use super::monitor::VehicleMonitor;
+use super::profile::VehicleProfile;
+use crate::experiment::{fly, score, ControllerResult, FlightSetup, FlightTrace};
+
+/// One stream's figures.
+#[derive(Debug, Clone, Serialize)]
+pub struct StreamSummary {
+    /// Samples `launch` received.
+    pub count: u64,
+    /// The publisher's rate, Hz.
+    pub rate_hz: f64,
+    /// Largest gap between consecutive samples, s.
+    pub largest_gap_s: f64,
+    /// Samples `launch` did not see (by sequence number).
+    pub sequence_gaps: u64,
+}
+
+/// One vehicle's flight.
+#[derive(Debug, Clone, Serialize)]
+pub struct VehicleSummary {
+    /// The altitude law.
+    pub controller: String,
+    /// Mission time flown, s.
+    pub flown_s: f64,
+    /// Deadlines the controller missed.
+    pub deadline_misses: u64,
+    /// Largest motion-capture latency, ms.
+    pub max_pose_latency_ms: f64,
+    /// The thesis's indices of this multi-process flight.
+    pub tracking: ControllerResult,
+    /// The same indices of the lockstep experiment over the same span.
+    pub lockstep: ControllerResult,
+}
+
+/// How one process ended.
+#[derive(Debug, Clone, Serialize)]
+pub struct ProcessSummary {
+    /// Its label, e.g. `cf1/controller`.
+    pub name: String,
+    /// Its exit status.
+    pub exit: String,
+    /// Whether it exited with 0.
+    pub ok: bool,
+}
+
+/// Everything `launch --json` writes.
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    /// The profile file.
+    pub profile: String,
+    /// Wall time the processes ran, s.
+    pub duration_s: f64,
+    /// How each process ended.
+    pub processes: Vec<ProcessSummary>,
+    /// Stream figures by `<vehicle>/<stream>`.
+    pub streams: BTreeMap<String, StreamSummary>,
+    /// Flights by vehicle.
+    pub vehicles: BTreeMap<String, VehicleSummary>,
+    /// The MCAP recording, if any.
+    pub recording: Option<String>,
+}
+
+/// The summary of `monitor`'s vehicle flown as `vehicle`.
+pub fn vehicle_summary(monitor: &VehicleMonitor, vehicle: &VehicleProfile) -> VehicleSummary {
+    let flown_s = monitor.trace.last().map_or(0.0, |s| s.t_s);
+    let dt_s = vehicle.controller.period_s();
+    let multi_process = FlightTrace { samples: monitor.trace.clone(), dt_s };
+    let setup = FlightSetup {
+        plant: &vehicle.plant,
+        controller: vehicle.controller.clone(),
+        choice: vehicle.choice,
+        mission: &vehicle.mission,
+        seed: vehicle.seed,
+    };
+    let mut lockstep = fly(&setup, |_| {});
+    lockstep.samples.retain(|s| s.t_s <= flown_s);
+    VehicleSummary {
+        controller: vehicle.choice.name().to_owned(),
+        flown_s,
+        deadline_misses: monitor.deadline_misses,
+        max_pose_latency_ms: monitor.max_pose_latency_s * 1e3,
+        tracking: score(&multi_process, &vehicle.mission, &vehicle.controller),
+        lockstep: score(&lockstep, &vehicle.mission, &vehicle.controller),
+    }
+}
+
+/// The stream figures of `monitor`'s vehicle, keyed `<vehicle>/<stream>`.
+pub fn stream_summaries(monitor: &VehicleMonitor) -> impl Iterator<Item = (String, StreamSummary)> + '_ {
+    monitor.stats.iter().map(|(stream, s)| {
+        let summary = StreamSummary {
+            count: s.count,
+            rate_hz: s.rate_hz(),
+            largest_gap_s: s.largest_gap_s(),
+            sequence_gaps: s.sequence_gaps,
+        };
+        (format!("{}/{stream}", monitor.name), summary)
+    })
+}
+
+/// Prints `summary` for a terminal.
+pub fn print(summary: &Summary) {
+    println!("\n{:<32} {:>8} {:>10} {:>14} {:>8}", "stream", "count", "rate (Hz)", "largest gap", "missed");
+    for (name, s) in &summary.streams {
+        println!(
+            "{name:<32} {:>8} {:>10.2} {:>12.1} ms {:>8}",
+            s.count,
+            s.rate_hz,
+            s.largest_gap_s * 1e3,
+            s.sequence_gaps
+        );
+    }
+    for (name, v) in &summary.vehicles {
+        println!(
+            "\n{name}: {} flew {:.1} s; controller deadline misses {}; largest mocap latency {:.2} ms",
+            v.controller, v.flown_s, v.deadline_misses, v.max_pose_latency_ms
+        );
+        println!("{:<10} {:<16} {:>16} {:>16}", "section", "index", "multi-process", "lockstep");
+        for (label, flight, lockstep) in
+            [("take-off", &v.tracking.takeoff, &v.lockstep.takeoff), ("landing", &v.tracking.landing, &v.lockstep.landing)]
+        {
+            let rows = [
+                ("SSE (cm)", flight.sse_cm, lockstep.sse_cm),
+                ("MSE (1e-4 m^2)", flight.mse_1e4, lockstep.mse_1e4),
+                ("rise time (s)", flight.rise_s, lockstep.rise_s),
+                ("overshoot (%)", flight.overshoot_pct, lockstep.overshoot_pct),
+            ];
+            for (i, (index, a, b)) in rows.iter().enumerate() {
+                let show = |m: Option<f64>, n: usize| m.map_or("-".to_owned(), |m| format!("{m:.3} (n={n})"));
+                let section = if i == 0 { label } else { "" };
+                println!("{section:<10} {index:<16} {:>16} {:>16}", show(a.mean, a.n), show(b.mean, b.n));
+            }
+        }
+    }
+    for p in summary.processes.iter().filter(|p| !p.ok) {
+        println!("process {} failed: {}", p.name, p.exit);
+    }
+}

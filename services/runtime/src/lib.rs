@@ -1,0 +1,27 @@
+//! What every flightstack process binary shares: the absolute-deadline loop
+//! timer ([`DeadlineTimer`]), the SIGINT/SIGTERM shutdown flag
+//! ([`shutdown`]) and the tracing setup ([`init_logging`]). No bus, no law.
+
+#![warn(missing_docs)]
+
+mod deadline;
+pub mod shutdown;
+
+pub use deadline::{DeadlineTimer, Tick};
+
+/// The log filter without `$RUST_LOG`: info, and iceoryx2's own messages from
+/// errors up (otherwise every process warns that it found no iceoryx2 config file).
+pub const DEFAULT_LOG_FILTER: &str = "info,iceoryx2_bb_loggers=error";
+
+/// Logs `tracing` events to stderr at `$RUST_LOG` (default [`DEFAULT_LOG_FILTER`]),
+/// without colours, so a parent process can prefix and forward the lines.
+pub fn init_logging() {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| DEFAULT_LOG_FILTER.into()),
+        )
+        .with_writer(std::io::stderr)
+        .with_ansi(false)
+        .with_target(false)
+        .init();
+}

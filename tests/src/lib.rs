@@ -1,0 +1,1 @@
+//! Nothing but the multi-process tests in `tests/`.

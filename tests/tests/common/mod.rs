@@ -1,0 +1,155 @@
+//! What every multi-process test needs: the real binaries (built once with
+//! cargo), a private iceoryx2 prefix whose shared memory is removed even
+//! when the test fails, free UDP ports, and children killed on drop.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::OnceLock;
+
+/// The packages whose binaries the tests start.
+const PACKAGES: [&str; 6] = ["flightstack", "sim-plant", "mocap", "controller", "waypointer", "recorder"];
+
+/// The directory of the process binaries, freshly built in release
+/// (target/release): real-time loops at 1 kHz on two cores need optimized code.
+pub fn binaries() -> &'static Path {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let mut build = Command::new(env!("CARGO"));
+        build.args(["build", "--release"]);
+        for p in PACKAGES {
+            build.args(["-p", p]);
+        }
+        let status = build.status().expect("run cargo build");
+        assert!(status.success(), "cargo build of the process binaries failed");
+        let exe = std::env::current_exe().expect("test executable");
+        let target = exe.parent().and_then(Path::parent).and_then(Path::parent).expect("target/<profile>/deps");
+        target.join("release")
+    })
+}
+
+/// The repository root.
+pub fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// A private iceoryx2 bus for one test: its prefix, and on drop the removal
+/// of every file iceoryx2 made under it.
+pub struct Bus {
+    /// The `FLIGHTSTACK_IOX_PREFIX` of the test's processes.
+    pub prefix: String,
+}
+
+impl Bus {
+    /// A bus whose prefix no other test or run uses.
+    pub fn new(test: &str) -> Self {
+        static COUNTER: AtomicUsize = AtomicUsize::new(0);
+        let prefix = format!("fsit_{}_{}_{test}_", std::process::id(), COUNTER.fetch_add(1, Ordering::Relaxed));
+        Self { prefix }
+    }
+
+    /// A command for `binary` on this bus.
+    pub fn command(&self, binary: &str) -> Command {
+        let mut command = Command::new(binaries().join(binary));
+        command.env("FLIGHTSTACK_IOX_PREFIX", &self.prefix).env("RUST_LOG", "info").stdin(Stdio::null());
+        command
+    }
+
+    /// Files iceoryx2 left under this prefix.
+    pub fn leftovers(&self) -> Vec<PathBuf> {
+        let mut found = Vec::new();
+        for dir in ["/dev/shm", "/tmp/iceoryx2"] {
+            files_with_prefix(Path::new(dir), &self.prefix, &mut found);
+        }
+        found
+    }
+}
+
+impl Drop for Bus {
+    fn drop(&mut self) {
+        for file in self.leftovers() {
+            let _ = std::fs::remove_file(file);
+        }
+    }
+}
+
+fn files_with_prefix(dir: &Path, prefix: &str, found: &mut Vec<PathBuf>) {
+    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    for entry in entries.flatten() {
+        let path = entry.path();
+        if path.is_dir() {
+            files_with_prefix(&path, prefix, found);
+        } else if entry.file_name().to_string_lossy().starts_with(prefix) {
+            found.push(path);
+        }
+    }
+}
+
+/// A child process killed (SIGKILL) and reaped on drop unless it ended.
+pub struct Running(pub Child);
+
+impl Running {
+    /// Spawns `command`.
+    pub fn spawn(command: &mut Command) -> Self {
+        Self(command.spawn().expect("spawn a process binary"))
+    }
+
+    /// Sends `signal` to the process.
+    pub fn signal(&self, signal: libc::c_int) {
+        // SAFETY: kill(2) on our own, not yet reaped, child.
+        unsafe {
+            libc::kill(self.0.id() as libc::pid_t, signal);
+        }
+    }
+}
+
+impl Drop for Running {
+    fn drop(&mut self) {
+        if self.0.try_wait().ok().flatten().is_none() {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+}
+
+/// A UDP port on loopback that was free a moment ago.
+pub fn free_udp_port() -> u16 {
+    std::net::UdpSocket::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
+}
+
+/// A scratch directory for one test.
+pub fn scratch(test: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("fsit-{}-{test}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Rate (Hz) and count of each topic in an MCAP file, from the publish times;
+/// reads up to the first error when `partial` (a killed recorder's file).
+pub fn mcap_rates(file: &Path, partial: bool) -> std::collections::BTreeMap<String, (u64, f64)> {
+    let bytes = std::fs::read(file).unwrap();
+    let mut stamps: std::collections::BTreeMap<String, Vec<u64>> = Default::default();
+    let options = if partial { mcap::read::Options::IgnoreEndMagic.into() } else { Default::default() };
+    for message in mcap::MessageStream::new_with_options(&bytes, options).unwrap() {
+        let message = match message {
+            Ok(m) => m,
+            Err(e) if partial => {
+                eprintln!("partial recording ends: {e}");
+                break;
+            }
+            Err(e) => panic!("{}: {e}", file.display()),
+        };
+        assert_eq!(message.channel.schema.as_ref().expect("a schema").encoding, "jsonschema");
+        serde_json::from_slice::<serde_json::Value>(&message.data).expect("JSON message");
+        stamps.entry(message.channel.topic.clone()).or_default().push(message.publish_time);
+    }
+    stamps
+        .into_iter()
+        .map(|(topic, mut t)| {
+            t.sort_unstable();
+            let span = (t[t.len() - 1] - t[0]) as f64 * 1e-9;
+            let rate = if t.len() > 1 && span > 0.0 { (t.len() - 1) as f64 / span } else { 0.0 };
+            (topic, (t.len() as u64, rate))
+        })
+        .collect()
+}

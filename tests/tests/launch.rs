@@ -1,0 +1,104 @@
+//! `flightstack launch` flies the simulator with every process its own OS
+//! process: the summary's rates, the MCAP recording, `tail` while it runs,
+//! the tracking indices against lockstep, and nothing left on the bus.
+
+mod common;
+
+use std::process::Stdio;
+use std::time::{Duration, Instant};
+
+use common::{mcap_rates, repo, scratch, Bus, Running};
+
+/// Seconds the test flight lasts.
+const FLIGHT_S: u64 = 12;
+
+#[test]
+fn launch_flies_records_and_tails_every_stream() {
+    let bus = Bus::new("launch");
+    let dir = scratch("launch");
+    let port = common::free_udp_port();
+    let root = repo().canonicalize().unwrap();
+    let profile = dir.join("profile.toml");
+    std::fs::write(
+        &profile,
+        format!(
+            "[[vehicle]]\nname = \"cf1\"\ncontroller = \"mrac-rbf\"\n\
+             controller_config = \"{root}/deploy/controllers/thesis.toml\"\n\
+             mission = \"{root}/deploy/missions/ground-effect-short.toml\"\n\
+             plant = \"{root}/deploy/plants/thesis-ground-effect.toml\"\n\
+             [vehicle.mocap]\nlisten = \"127.0.0.1:{port}\"\n",
+            root = root.display()
+        ),
+    )
+    .unwrap();
+    let (record, summary_file) = (dir.join("out.mcap"), dir.join("summary.json"));
+    let mut launch = Running::spawn(bus.command("flightstack").args([
+        "launch".as_ref(),
+        profile.as_os_str(),
+        "--duration".as_ref(),
+        FLIGHT_S.to_string().as_ref(),
+        "--record".as_ref(),
+        record.as_os_str(),
+        "--json".as_ref(),
+        summary_file.as_os_str(),
+    ]));
+    let started = Instant::now();
+
+    // While it flies: tail 20 setpoints as JSON.
+    std::thread::sleep(Duration::from_secs(4));
+    let tail = bus
+        .command("flightstack")
+        .args(["tail", "cf1/setpoint", "--count", "20", "--json"])
+        .stdout(Stdio::piped())
+        .output()
+        .unwrap();
+    assert!(tail.status.success(), "tail: {}", String::from_utf8_lossy(&tail.stderr));
+    let lines: Vec<serde_json::Value> =
+        String::from_utf8(tail.stdout).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(lines.len(), 20);
+    assert!(lines.iter().all(|l| l["stream"] == "cf1/setpoint" && l["thrust_pwm"].is_number()));
+    // With no stream, tail lists the live ones.
+    let list = bus.command("flightstack").arg("tail").output().unwrap();
+    let listed = String::from_utf8(list.stdout).unwrap();
+    for stream in ["cf1/pose", "cf1/setpoint", "cf1/position-command", "cf1/vehicle-telemetry"] {
+        assert!(listed.lines().any(|l| l == stream), "{stream} not in {listed}");
+    }
+
+    let status = loop {
+        if let Some(status) = launch.0.try_wait().unwrap() {
+            break status;
+        }
+        assert!(started.elapsed() < Duration::from_secs(FLIGHT_S + 60), "launch did not stop");
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    assert!(status.success(), "launch failed: {status}");
+
+    let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(&summary_file).unwrap()).unwrap();
+    let rate = |stream: &str| summary["streams"][format!("cf1/{stream}")]["rate_hz"].as_f64().unwrap();
+    assert!((rate("setpoint") - 200.0).abs() <= 2.0, "setpoint {}", rate("setpoint"));
+    assert!((rate("position-command") - 50.0).abs() <= 1.0, "position-command {}", rate("position-command"));
+    assert!((rate("pose") - 120.0).abs() <= 3.0, "pose {}", rate("pose"));
+    assert!(summary["processes"].as_array().unwrap().iter().all(|p| p["ok"] == true), "{summary:#}");
+    assert_eq!(summary["processes"].as_array().unwrap().len(), 5);
+
+    // The take-off's rise time against lockstep's for the same span.
+    let vehicle = &summary["vehicles"]["cf1"];
+    let rise = |flight: &str| vehicle[flight]["takeoff"]["rise_s"]["mean"].as_f64().expect("a rise time");
+    let (flown, lockstep) = (rise("tracking"), rise("lockstep"));
+    assert!((flown - lockstep).abs() <= 0.2 * lockstep, "rise time {flown} s against lockstep {lockstep} s");
+
+    let rates = mcap_rates(&record, false);
+    for (topic, hz, tolerance) in
+        [("/cf1/setpoint", 200.0, 2.0), ("/cf1/position-command", 50.0, 1.0), ("/cf1/pose", 120.0, 3.0)]
+    {
+        let (count, rate) = rates[topic];
+        assert!((rate - hz).abs() <= tolerance, "{topic}: {rate} Hz");
+        assert!(count as f64 > hz * (FLIGHT_S as f64 - 3.0), "{topic}: {count} messages");
+    }
+    assert_eq!(rates["/cf1/pose/foxglove"].0, rates["/cf1/pose"].0);
+    assert!(rates.contains_key("/cf1/controller-telemetry") && rates.contains_key("/cf1/vehicle-telemetry"));
+
+    drop(launch);
+    let left: Vec<_> = bus.leftovers().into_iter().filter(|f| !f.to_string_lossy().ends_with("global_mgmt")).collect();
+    assert!(left.is_empty(), "left on the bus: {left:?}");
+}
