@@ -20,7 +20,7 @@ use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use crate::dataset::Flight;
 
 /// Default half-width of the differentiating window, s.
-pub const DEFAULT_HALF_WINDOW_S: f64 = 0.05;
+pub const DEFAULT_HALF_WINDOW_S: f64 = 0.08;
 
 /// A logged instant with its estimated derivatives.
 #[derive(Debug, Clone, Copy, PartialEq)]

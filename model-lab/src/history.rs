@@ -191,7 +191,7 @@ pub fn plot_history(entries: &[HistoryEntry], png_path: &Path) -> Result<(), His
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2)));
     let floor_label = Text::new(
         format!("noise floor {floor:.4} N: the error no model can remove"),
-        (SegmentValue::Exact(0), floor),
+        (SegmentValue::Exact(0), floor + 0.05 * top),
         ("sans-serif", 15).into_font().color(&RED),
     );
     chart.draw_series(std::iter::once(floor_label)).map_err(|e| failed(&e))?;

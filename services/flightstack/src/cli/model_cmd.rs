@@ -134,7 +134,7 @@ fn load(data: &DataArgs) -> anyhow::Result<(Model, Vec<Flight>, Differentiated)>
         eprintln!("note: {note}");
     }
     let mut differentiated = differentiate(&flights, data.window_s);
-    let resting = drop_ground_contact(&mut differentiated, &model.vehicle);
+    let resting = drop_ground_contact(&mut differentiated, &model.vehicle, data.window_s);
     if resting > 0 {
         eprintln!("note: {resting} samples resting on the floor (or with idle motors) left out: the model has no contact force");
     }

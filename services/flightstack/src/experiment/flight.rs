@@ -10,7 +10,7 @@ use controller::{ControllerChoice, ControllerConfig, PositionController};
 use ipc_types::{FlightPhase, Pose, PositionCommand, SampleHeader};
 use sim_plant::lockstep::{Simulation, Start};
 use sim_plant::plant_file::PlantConfig;
-use sim_plant::sensors::MocapSample;
+use sim_plant::sensors::{MocapSample, OnboardReading};
 use waypointer::{Mission, MissionRunner, StartPose};
 
 /// Waypointer rate, Hz.
@@ -68,7 +68,8 @@ impl FlightSetup<'_> {
     }
 }
 
-fn pose_from(frame: &MocapSample, sequence: u64) -> Pose {
+/// The bus pose of motion-capture `frame`, stamped with its capture time.
+pub fn pose_from(frame: &MocapSample, sequence: u64) -> Pose {
     let q = frame.attitude.quaternion();
     Pose::new(
         SampleHeader::new((frame.capture_time_s * 1e9).round() as u64, sequence),
@@ -80,20 +81,26 @@ fn pose_from(frame: &MocapSample, sequence: u64) -> Pose {
     )
 }
 
+/// What the vehicle was doing at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VehicleAt {
+    /// The firmware's motor PWM commands, counts.
+    pub motor_pwm: MotorPwm,
+    /// The plant's battery terminal voltage, V.
+    pub battery_voltage_v: f64,
+    /// The last onboard reading (gyro, attitude estimate) the firmware used.
+    pub onboard: Option<OnboardReading>,
+}
+
 /// One motion-capture frame with what the vehicle was doing when it was
 /// captured: what a flight log records.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FrameRecord {
     /// The frame as delivered (noise and latency applied; times in simulated s).
     pub frame: MocapSample,
-    /// The firmware's motor PWM commands held at the capture time, counts.
-    pub motor_pwm: MotorPwm,
-    /// The plant's battery terminal voltage at the capture time, V.
-    pub battery_voltage_v: f64,
+    /// The vehicle at the capture time.
+    pub vehicle: VehicleAt,
 }
-
-/// What the vehicle was doing at one physics step: (time s, motor command, battery V).
-type Held = (f64, MotorPwm, f64);
 
 /// Flies `setup`'s mission from the floor at the origin; `progress` is called
 /// with the simulated seconds flown, about once per simulated second.
@@ -124,8 +131,8 @@ pub fn fly_observed(
     let mut measured_z = ground_z;
     let mut samples = Vec::with_capacity((total_steps / controller_every) as usize + 1);
     let (mut poses, mut ticks) = (0u64, 0u64);
-    // The last latency's worth of steps, to pair a delivered frame with its capture instant.
-    let mut held: VecDeque<Held> = VecDeque::new();
+    // The last latency's worth of steps (time s, vehicle), to pair a delivered frame with its capture instant.
+    let mut held: VecDeque<(f64, VehicleAt)> = VecDeque::new();
 
     for step in 0..total_steps {
         let t = sim.time_s();
@@ -154,13 +161,17 @@ pub fn fly_observed(
             ticks += 1;
         }
         let delivered = sim.step();
-        held.push_back((sim.time_s(), sim.motor_command(), sim.plant().battery_voltage_v()));
+        let vehicle = VehicleAt {
+            motor_pwm: sim.motor_command(),
+            battery_voltage_v: sim.plant().battery_voltage_v(),
+            onboard: sim.last_reading().copied(),
+        };
+        held.push_back((sim.time_s(), vehicle));
         if let Some(frame) = delivered {
             while held.len() > 1 && held[0].0 < frame.capture_time_s - 1e-9 {
                 held.pop_front();
             }
-            let (_, motor_pwm, battery_voltage_v) = held[0];
-            observe(&FrameRecord { frame, motor_pwm, battery_voltage_v });
+            observe(&FrameRecord { frame, vehicle: held[0].1 });
             measured_z = frame.position.z;
             controller.observe_pose(&pose_from(&frame, poses));
             poses += 1;
