@@ -178,7 +178,10 @@ pub fn list_streams(node: &Node<ipc::Service>) -> Result<Vec<String>, BusError> 
     let mut names = Vec::new();
     ipc::Service::list(node.config(), |service| {
         let config = &service.static_details;
-        if matches!(config.messaging_pattern(), iceoryx2::service::static_config::messaging_pattern::MessagingPattern::PublishSubscribe(_)) {
+        if matches!(
+            config.messaging_pattern(),
+            iceoryx2::service::static_config::messaging_pattern::MessagingPattern::PublishSubscribe(_)
+        ) {
             names.push(config.name().to_string());
         }
         CallbackProgression::Continue

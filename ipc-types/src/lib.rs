@@ -41,7 +41,10 @@ mod payloads;
 mod qos;
 mod stream;
 
-pub use bus::{list_streams, node_with_prefix, BusNode, open_publisher, open_subscriber, StreamPublisher, StreamSubscriber, PREFIX_ENV};
+pub use bus::{
+    list_streams, node_with_prefix, open_publisher, open_subscriber, BusNode, StreamPublisher, StreamSubscriber,
+    PREFIX_ENV,
+};
 pub use error::{BusError, IpcSource, PayloadError};
 pub use header::{monotonic_now_ns, SampleHeader};
 pub use payload::Payload;

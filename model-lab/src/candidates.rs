@@ -42,6 +42,8 @@ pub struct DataTraits {
     pub has_vbat: bool,
     /// Mean battery voltage, V (when logged).
     pub mean_vbat: f64,
+    /// Spread of the battery voltage (1st to 99th percentile), V.
+    pub vbat_range_v: f64,
     /// 99th percentile of horizontal speed, m/s.
     pub horizontal_speed_p99: f64,
     /// Highest centre-of-mass height above the floor, m.
@@ -53,6 +55,9 @@ pub struct DataTraits {
     /// Rotor radius, m.
     pub rotor_radius_m: f64,
 }
+
+/// Least battery-voltage spread that lets battery sag be fitted, V.
+pub const MIN_VBAT_RANGE_V: f64 = 0.1;
 
 const fn bound(min: f64, max: f64, scale: f64) -> Bound {
     Bound { min, max, scale }
@@ -72,8 +77,23 @@ pub fn library(data: &DataTraits, present: &[&str]) -> Vec<Candidate> {
         .then(|| format!("no lateral motion (99 % of horizontal speeds below {:.2} m/s)", data.horizontal_speed_p99));
     let near_floor = (data.min_height_m > 6.0 * data.rotor_radius_m)
         .then(|| format!("the flights never come near the floor (lowest {:.2} m)", data.min_height_m));
-    let no_vbat = (!data.has_vbat).then(|| "the logs have no vbat column".to_string());
-    let ground = |form, params| Candidate { effect: "ground-effect", form: Some(form), params, fixed: vec![], skipped: near_floor.clone() };
+    let no_vbat = if !data.has_vbat {
+        Some("the logs have no vbat column".to_string())
+    } else if data.vbat_range_v < MIN_VBAT_RANGE_V {
+        Some(format!(
+            "the battery voltage barely varies ({:.3} V from 1st to 99th percentile): sag cannot be told from a thrust scale",
+            data.vbat_range_v
+        ))
+    } else {
+        None
+    };
+    let ground = |form, params| Candidate {
+        effect: "ground-effect",
+        form: Some(form),
+        params,
+        fixed: vec![],
+        skipped: near_floor.clone(),
+    };
     let drag = |form, scale| Candidate {
         effect: "drag",
         form: Some(form),
@@ -83,14 +103,21 @@ pub fn library(data: &DataTraits, present: &[&str]) -> Vec<Candidate> {
     };
     let ceiling_start = data.floor_z_m + data.max_height_m + 0.2;
     let mut all = vec![
-        ground("linear", vec![param("slope", -0.0623, bound(-1.0, -1e-4, 0.05)), param("intercept", 1.1868, bound(1.0, 2.0, 0.1))]),
+        ground(
+            "linear",
+            vec![param("slope", -0.0623, bound(-1.0, -1e-4, 0.05)), param("intercept", 1.1868, bound(1.0, 2.0, 0.1))],
+        ),
         ground("two-rotor", vec![param("coefficient", 26.4, bound(4.5, 1e4, 10.0))]),
         ground("cheeseman-bennett", vec![param("coefficient", 16.0, bound(4.5, 1e4, 10.0))]),
         Candidate {
             effect: "ceiling-effect",
             form: None,
             params: vec![
-                param("ceiling_z_m", ceiling_start, bound(data.floor_z_m + data.max_height_m, ceiling_start + 5.0, 0.3)),
+                param(
+                    "ceiling_z_m",
+                    ceiling_start,
+                    bound(data.floor_z_m + data.max_height_m, ceiling_start + 5.0, 0.3),
+                ),
                 param("coefficient", 0.0625, bound(1e-4, 0.249, 0.05)),
             ],
             fixed: vec![],
@@ -101,7 +128,11 @@ pub fn library(data: &DataTraits, present: &[&str]) -> Vec<Candidate> {
         Candidate {
             effect: "battery-sag",
             form: None,
-            params: vec![param("reference_voltage_v", if data.has_vbat { data.mean_vbat } else { 4.0 }, bound(2.5, 6.0, 0.5))],
+            params: vec![param(
+                "reference_voltage_v",
+                if data.has_vbat { data.mean_vbat } else { 4.0 },
+                bound(2.5, 6.0, 0.5),
+            )],
             fixed: vec![],
             skipped: no_vbat,
         },
@@ -122,7 +153,10 @@ pub fn library(data: &DataTraits, present: &[&str]) -> Vec<Candidate> {
         Candidate {
             effect: "thrust-map",
             form: None,
-            params: vec![param("scale_error", 0.0, bound(-0.5, 0.5, 0.05)), param("offset_error_n", 0.0, bound(-0.05, 0.05, 0.005))],
+            params: vec![
+                param("scale_error", 0.0, bound(-0.5, 0.5, 0.05)),
+                param("offset_error_n", 0.0, bound(-0.05, 0.05, 0.005)),
+            ],
             fixed: vec![],
             skipped: None,
         },
@@ -197,6 +231,7 @@ mod tests {
         DataTraits {
             has_vbat: false,
             mean_vbat: 0.0,
+            vbat_range_v: 0.0,
             horizontal_speed_p99: 0.05,
             max_height_m: 1.0,
             min_height_m: 0.0,

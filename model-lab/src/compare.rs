@@ -139,7 +139,11 @@ pub fn laid_end_to_end(samples: &[KinematicSample]) -> Vec<f64> {
 
 /// From every sample, integrates the model's translational dynamics `horizon_s`
 /// ahead with the logged attitude and motor commands, within the segment.
-fn predict(model: &ForceModel, data: &Differentiated, horizon_s: f64) -> (Vec<Vector3<f64>>, Vec<Vector3<f64>>, Vec<f64>) {
+fn predict(
+    model: &ForceModel,
+    data: &Differentiated,
+    horizon_s: f64,
+) -> (Vec<Vector3<f64>>, Vec<Vector3<f64>>, Vec<f64>) {
     let samples = &data.samples;
     let all: Vec<usize> = (0..samples.len()).collect();
     let pwm = effective_pwm(model, data, &all);
@@ -184,7 +188,11 @@ fn fit_pct(measured: &[Vector3<f64>], predicted: &[Vector3<f64>], axis: usize) -
     }
 }
 
-fn cross_correlations(samples: &[KinematicSample], components: &[Vec<f64>; 3], floor_z_m: f64) -> Vec<CrossCorrelation> {
+fn cross_correlations(
+    samples: &[KinematicSample],
+    components: &[Vec<f64>; 3],
+    floor_z_m: f64,
+) -> Vec<CrossCorrelation> {
     let dt = median_dt(samples);
     let max_lag = ((0.25 / dt).round() as usize).max(1);
     let mut out = Vec::new();
@@ -202,8 +210,9 @@ fn cross_correlations(samples: &[KinematicSample], components: &[Vec<f64>; 3], f
         let residual = &components[axis];
         let at = |lag: isize| {
             let n = input.len() as isize;
-            let (a, b): (Vec<f64>, Vec<f64>) =
-                (0..n).filter_map(|i| (0..n).contains(&(i + lag)).then(|| (input[i as usize], residual[(i + lag) as usize]))).unzip();
+            let (a, b): (Vec<f64>, Vec<f64>) = (0..n)
+                .filter_map(|i| (0..n).contains(&(i + lag)).then(|| (input[i as usize], residual[(i + lag) as usize])))
+                .unzip();
             correlation(&a, &b)
         };
         let mut peak = (0.0f64, 0isize);
@@ -213,7 +222,13 @@ fn cross_correlations(samples: &[KinematicSample], components: &[Vec<f64>; 3], f
                 peak = (c, lag);
             }
         }
-        out.push(CrossCorrelation { input: feature.name(), axis: axis_name, at_lag_0: at(0), peak: peak.0, peak_lag_s: peak.1 as f64 * dt });
+        out.push(CrossCorrelation {
+            input: feature.name(),
+            axis: axis_name,
+            at_lag_0: at(0),
+            peak: peak.0,
+            peak_lag_s: peak.1 as f64 * dt,
+        });
     }
     out
 }

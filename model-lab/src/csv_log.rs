@@ -360,6 +360,8 @@ mod tests {
     fn a_missing_column_names_file_and_column() {
         let err = error("t,x,y,z,qw,qx,qy,qz,m1,m2,m4\n");
         assert!(err.contains("bad.csv") && err.contains("no column `m3`"), "{err}");
+        let err = read_csv_log(Path::new("/nonexistent/log.csv"), None).unwrap_err().to_string();
+        assert!(err.contains("/nonexistent/log.csv: cannot read"), "{err}");
     }
 
     #[test]

@@ -55,10 +55,7 @@ impl Flight {
 
     /// Duration covered by samples, s (gaps excluded).
     pub fn duration_s(&self) -> f64 {
-        self.segments
-            .iter()
-            .filter_map(|s| Some(s.samples.last()?.t_s - s.samples.first()?.t_s))
-            .sum()
+        self.segments.iter().filter_map(|s| Some(s.samples.last()?.t_s - s.samples.first()?.t_s)).sum()
     }
 }
 

@@ -114,7 +114,8 @@ pub fn differentiate(flights: &[Flight], half_window_s: f64) -> Differentiated {
                     hi += 1;
                 }
                 let (first, last) = (samples[0].t_s, samples[samples.len() - 1].t_s);
-                let full_window = centre.t_s - first >= half_window_s - 1e-9 && last - centre.t_s >= half_window_s - 1e-9;
+                let full_window =
+                    centre.t_s - first >= half_window_s - 1e-9 && last - centre.t_s >= half_window_s - 1e-9;
                 if !full_window || hi - lo < 4 {
                     out.edge_samples_dropped += 1;
                     continue;
@@ -201,10 +202,13 @@ impl LocalQuadratic {
         // Acceleration weights w_j (2c = sum w_j p_j), then the Peano kernel
         // K(t_k) = sum_j w_j (t_j - t_k)+ : 2c = integral of K(s) p''(s) ds.
         let row = inv.row(2) * 2.0;
-        let w: Vec<f64> = window.iter().map(|s| {
-            let tau = s.t_s - t_centre;
-            row[0] + row[1] * tau + row[2] * tau * tau
-        }).collect();
+        let w: Vec<f64> = window
+            .iter()
+            .map(|s| {
+                let tau = s.t_s - t_centre;
+                row[0] + row[1] * tau + row[2] * tau * tau
+            })
+            .collect();
         let n = window.len();
         let mut kernel: Vec<f64> = (0..n)
             .map(|k| {
@@ -257,13 +261,21 @@ mod tests {
     fn a_parabola_is_differentiated_exactly_away_from_the_edges() {
         let flight = flight_of(|t| [1.0 + 2.0 * t + 1.5 * t * t, 0.0, -0.5 * t * t], 1.0 / 120.0, 240, |_| 0.0);
         let d = differentiate(&[flight], 0.05);
-        assert!(d.samples.len() > 200 && d.edge_samples_dropped >= 10, "{} {}", d.samples.len(), d.edge_samples_dropped);
+        assert!(
+            d.samples.len() > 200 && d.edge_samples_dropped >= 10,
+            "{} {}",
+            d.samples.len(),
+            d.edge_samples_dropped
+        );
         for s in &d.samples {
             assert!((s.velocity.x - (2.0 + 3.0 * s.t_s)).abs() < 1e-8);
             assert!((s.acceleration.x - 3.0).abs() < 1e-6 && (s.acceleration.z + 1.0).abs() < 1e-6);
         }
         // Every used window lies inside the log.
-        assert!(d.samples.first().unwrap().t_s >= 0.05 - 1e-9 && d.samples.last().unwrap().t_s <= 239.0 / 120.0 - 0.05 + 1e-9);
+        assert!(
+            d.samples.first().unwrap().t_s >= 0.05 - 1e-9
+                && d.samples.last().unwrap().t_s <= 239.0 / 120.0 - 0.05 + 1e-9
+        );
     }
 
     #[test]

@@ -104,6 +104,9 @@ pub struct Diagnosis {
     pub regions: Vec<Region>,
     /// Candidates by score, best first.
     pub ranking: Vec<Ranked>,
+    /// Candidates of other effects that explain the held-out data as well as
+    /// the best one (within [`EQUIVALENT_RMSE_FRACTION`]): the data cannot tell them apart.
+    pub equivalent: Vec<String>,
     /// Candidates not fitted, with the reason.
     pub skipped: Vec<Skipped>,
     /// Held-out force RMSE of the model as it is, N.
@@ -144,7 +147,8 @@ pub fn diagnose(model: &Model, data: &Differentiated, options: &DiagnoseOptions,
     let total_fits = fitted.len() * (folds.len() + 1);
     let done = std::sync::atomic::AtomicUsize::new(0);
     let tick = || progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1, total_fits);
-    let context = ScoreContext { model, data, options, folds: &folds, blocks: &blocks, base_residuals: &base_residuals };
+    let context =
+        ScoreContext { model, data, options, folds: &folds, blocks: &blocks, base_residuals: &base_residuals };
     // Two threads (this machine's cores), candidates dealt out alternately.
     let (evens, odds): (Vec<&Candidate>, Vec<&Candidate>) = {
         let (a, b): (Vec<_>, Vec<_>) = fitted.iter().enumerate().partition(|(i, _)| i % 2 == 0);
@@ -162,10 +166,20 @@ pub fn diagnose(model: &Model, data: &Differentiated, options: &DiagnoseOptions,
     let noise_floor = model.force_model_with(&[]).total_mass_kg()
         * data.acceleration_noise_m_s2.iter().map(|s| s * s).sum::<f64>().sqrt();
     let heldout_rmse_before = rms_of(&base_residuals);
-    let (verdict, explanation) = verdict(&ranking, &regions, heldout_rmse_before, noise_floor);
+    let (verdict, mut explanation) = verdict(&ranking, &regions, heldout_rmse_before, noise_floor);
+    let equivalent = equivalent_to_best(&ranking);
+    if verdict == Verdict::MissingEffect && !equivalent.is_empty() {
+        explanation.push_str(&format!(
+            " These explain the held-out data as well, so these logs cannot tell them apart: {}. Weigh the vehicle, \
+             measure the thrust map, or fly what separates them (for a payload, fast vertical accelerations) before \
+             trusting the name.",
+            equivalent.join(", ")
+        ));
+    }
     Diagnosis {
         verdict,
         explanation,
+        equivalent,
         regions,
         ranking,
         skipped: skipped
@@ -295,7 +309,8 @@ fn assign_folds(data: &Differentiated, max_folds: usize) -> (Vec<Vec<usize>>, St
         for (i, s) in data.samples.iter().enumerate() {
             folds[s.flight % k].push(i);
         }
-        let how = if k == flights { "leave one flight out" } else { "flights grouped into folds, each left out in turn" };
+        let how =
+            if k == flights { "leave one flight out" } else { "flights grouped into folds, each left out in turn" };
         (folds, format!("{how}: {k} folds over {flights} flights"))
     } else {
         let k = max_folds.max(2);
@@ -308,7 +323,11 @@ fn assign_folds(data: &Differentiated, max_folds: usize) -> (Vec<Vec<usize>>, St
 fn data_traits(model: &Model, data: &Differentiated) -> DataTraits {
     let samples = &data.samples;
     let has_vbat = !samples.is_empty() && samples.iter().all(|s| s.vbat.is_some());
-    let mean_vbat = crate::stats::mean(&samples.iter().filter_map(|s| s.vbat).collect::<Vec<_>>());
+    let mut vbat: Vec<f64> = samples.iter().filter_map(|s| s.vbat).collect();
+    let mean_vbat = crate::stats::mean(&vbat);
+    vbat.sort_by(f64::total_cmp);
+    let percentile = |p: f64| vbat.get(((vbat.len().saturating_sub(1)) as f64 * p) as usize).copied().unwrap_or(0.0);
+    let vbat_range_v = percentile(0.99) - percentile(0.01);
     let mut speeds: Vec<f64> = samples.iter().map(|s| s.velocity.xy().norm()).collect();
     speeds.sort_by(f64::total_cmp);
     let p99 = speeds.get((speeds.len() as f64 * 0.99) as usize).copied().unwrap_or(0.0);
@@ -317,12 +336,27 @@ fn data_traits(model: &Model, data: &Differentiated) -> DataTraits {
     DataTraits {
         has_vbat,
         mean_vbat,
+        vbat_range_v,
         horizontal_speed_p99: p99,
         max_height_m: max_h.max(0.0),
         min_height_m: min_h.max(0.0),
         floor_z_m: model.floor_z_m,
         rotor_radius_m: model.vehicle.geometry.rotor_radius_m,
     }
+}
+
+/// Candidates whose held-out RMSE is within this fraction of the best's count as equivalent.
+pub const EQUIVALENT_RMSE_FRACTION: f64 = 0.02;
+
+/// Significant candidates of other effects that do as well as the best.
+fn equivalent_to_best(ranking: &[Ranked]) -> Vec<String> {
+    let Some(best) = ranking.iter().find(|r| r.significant) else { return vec![] };
+    ranking
+        .iter()
+        .filter(|r| r.significant && r.effect != best.effect)
+        .filter(|r| r.heldout_rmse_after <= best.heldout_rmse_after * (1.0 + EQUIVALENT_RMSE_FRACTION))
+        .map(|r| r.form.map_or(r.effect.to_string(), |f| format!("{}/{f}", r.effect)))
+        .collect()
 }
 
 /// Share of the error above the noise floor a winning candidate must remove

@@ -9,7 +9,7 @@ use serde::Deserialize;
 use sim_plant::config_error::ConfigError;
 use sim_plant::effects::Effect;
 
-use crate::history::{append_history, effect_label, history_path, load_history, HistoryEntry, HistoryError};
+use crate::history::{append_history, effect_label, load_history, HistoryEntry, HistoryError};
 use crate::model_file::Model;
 
 /// Fitted parameters are written with this many significant digits.
@@ -24,6 +24,9 @@ pub struct Diagnosis {
     pub heldout_rmse_before: f64,
     /// The force error no model can remove, N.
     pub noise_floor_rmse_n: f64,
+    /// How the noise floor was estimated.
+    #[serde(default)]
+    pub noise_floor_method: Option<String>,
     /// The candidates, best first.
     pub ranking: Vec<RankedCandidate>,
 }
@@ -131,28 +134,6 @@ pub struct AddOutcome {
     pub history: Vec<HistoryEntry>,
     /// Why the diagnosis does not support this effect, when it does not.
     pub warning: Option<String>,
-}
-
-impl std::fmt::Display for AddOutcome {
-    /// What was added, the history versions appended and any warning, one per line.
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        writeln!(f, "added {} to {}", self.added, self.model.source.display())?;
-        for e in &self.history {
-            let what = e.added.as_deref().map_or_else(|| "the model before".to_string(), |a| format!("+ {a}"));
-            writeln!(
-                f,
-                "{}: version {} ({what}): held-out force RMSE {:.5} N, noise floor {:.5} N",
-                history_path(&self.model.source).display(),
-                e.version,
-                e.heldout_rmse_n,
-                e.noise_floor_rmse_n
-            )?;
-        }
-        match &self.warning {
-            Some(w) => writeln!(f, "warning: {w}"),
-            None => Ok(()),
-        }
-    }
 }
 
 /// Appends `effect` (a table: `id`, `form` for effects with several forms,
@@ -264,6 +245,7 @@ fn record_history(
         effects: labels(model),
         heldout_rmse_n: rmse,
         noise_floor_rmse_n: diagnosis.noise_floor_rmse_n,
+        noise_floor_method: diagnosis.noise_floor_method.clone(),
         diagnosis: diagnosis_path.display().to_string(),
         added: added.map(String::from),
     };
@@ -430,8 +412,6 @@ mod tests {
         let outcome = add_from_diagnosis(&path, &diagnosis, "ground-effect", None).unwrap();
         assert_eq!(outcome.added, "ground-effect/linear");
         assert_eq!(outcome.warning, None);
-        let said = outcome.to_string();
-        assert!(said.contains("version 0 (the model before)") && said.contains("version 1 (+ ground-effect/linear)"));
         let text = std::fs::read_to_string(&path).unwrap();
         assert!(text.contains("intercept = 1.19\nslope = -0.0623123\n"), "{text}");
         let history = load_history(&path).unwrap();

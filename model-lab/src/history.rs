@@ -5,8 +5,8 @@
 //! floor.
 //!
 //! ```json
-//! {"version":1,"effects":["ground-effect/linear"],"heldout_rmse_n":0.004,
-//!  "noise_floor_rmse_n":0.003,"diagnosis":"diag.json","added":"ground-effect/linear"}
+//! {"version":1,"effects":["ground-effect/linear"],"heldout_rmse_n":0.004,"noise_floor_rmse_n":0.003,
+//!  "noise_floor_method":"...","diagnosis":"diag.json","added":"ground-effect/linear"}
 //! ```
 
 use std::io::Write;
@@ -28,6 +28,9 @@ pub struct HistoryEntry {
     pub heldout_rmse_n: f64,
     /// The noise floor estimated by the diagnosis, N: the force error no model can remove.
     pub noise_floor_rmse_n: f64,
+    /// How the diagnosis estimated the noise floor, when it says.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub noise_floor_method: Option<String>,
     /// The diagnosis JSON the numbers came from.
     pub diagnosis: String,
     /// The effect this version added (`None` for version 0).
@@ -132,8 +135,9 @@ pub fn render_history_table(entries: &[HistoryEntry]) -> String {
         );
     }
     if let Some(last) = entries.last() {
+        let how = last.noise_floor_method.as_deref().map(|m| format!(": {m}")).unwrap_or_default();
         out += &format!(
-            "noise floor: {:.5} N, estimated by the diagnosis ({}) from the residual of the measurement noise alone\n",
+            "noise floor: {:.5} N, the force error no model can remove, estimated by {}{how}\n",
             last.noise_floor_rmse_n, last.diagnosis
         );
     }
@@ -215,6 +219,7 @@ mod tests {
             effects: added.into_iter().map(String::from).collect(),
             heldout_rmse_n: rmse,
             noise_floor_rmse_n: 0.003,
+            noise_floor_method: Some("position noise through the differentiator".into()),
             diagnosis: "diag.json".into(),
             added: added.map(String::from),
         }
@@ -234,7 +239,13 @@ mod tests {
         assert_eq!(load_history(&model).unwrap(), entries);
         let table = render_history_table(&entries);
         assert!(table.contains("(base model)") && table.contains("+ ground-effect/linear"), "{table}");
-        assert!(table.contains("25.0 %") && table.contains("noise floor: 0.00300 N"), "{table}");
+        assert!(
+            table.contains("25.0 %")
+                && table.contains(
+                    "noise floor: 0.00300 N, the force error no model can remove, estimated by diag.json: position"
+                ),
+            "{table}"
+        );
         let png = dir.path("history.png");
         plot_history(&entries, &png).unwrap();
         assert!(std::fs::metadata(&png).unwrap().len() > 1000);

@@ -3,24 +3,24 @@
 //! error fall. Every force it evaluates comes from `sim_plant::forces`, the
 //! same code the simulator integrates.
 
+pub mod candidates;
+pub mod column_map;
+pub mod compare;
+pub mod csv_log;
 pub mod dataset;
 pub mod derivatives;
-pub mod model_file;
-pub mod residual;
-pub mod candidates;
+pub mod diagnose;
+pub mod edit;
+pub mod evaluate;
 pub mod features;
 pub mod fit;
-pub mod regions;
-pub mod stats;
-pub mod column_map;
-pub mod csv_log;
-pub mod edit;
+pub mod ground_contact;
 pub mod history;
+pub mod model_file;
+pub mod plots;
+pub mod regions;
+pub mod report;
+pub mod residual;
+pub mod stats;
 #[cfg(test)]
 mod test_files;
-pub mod diagnose;
-pub mod evaluate;
-pub mod compare;
-pub mod plots;
-pub mod report;
-pub mod ground_contact;

@@ -36,7 +36,8 @@ pub struct Model {
 impl Model {
     /// Reads and validates a model file.
     pub fn load(file: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(file).map_err(|source| ConfigError::Read { file: file.to_path_buf(), source })?;
+        let text =
+            std::fs::read_to_string(file).map_err(|source| ConfigError::Read { file: file.to_path_buf(), source })?;
         Self::from_toml(&text, file)
     }
 
@@ -46,7 +47,12 @@ impl Model {
         require_finite(file, "floor_z_m", parsed.floor_z_m)?;
         parsed.vehicle.validate(file, "vehicle.")?;
         validate_effects(&parsed.effect, file)?;
-        Ok(Self { source: file.to_path_buf(), vehicle: parsed.vehicle, floor_z_m: parsed.floor_z_m, effects: parsed.effect })
+        Ok(Self {
+            source: file.to_path_buf(),
+            vehicle: parsed.vehicle,
+            floor_z_m: parsed.floor_z_m,
+            effects: parsed.effect,
+        })
     }
 
     /// The force model with this model's effects plus `extra` ones.

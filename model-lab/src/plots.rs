@@ -25,7 +25,8 @@ fn err(file: &Path) -> impl Fn(String) -> PlotError + '_ {
 }
 
 fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) = values.filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+    let (lo, hi) =
+        values.filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
     if !lo.is_finite() {
         return (0.0, 1.0);
     }
@@ -34,7 +35,13 @@ fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
 }
 
 /// Lines of (x, y) points, one per label, thinned to at most 4000 points each.
-pub fn lines(file: &Path, title: &str, x_label: &str, y_label: &str, series: &[(&str, Vec<(f64, f64)>)]) -> Result<(), PlotError> {
+pub fn lines(
+    file: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[(&str, Vec<(f64, f64)>)],
+) -> Result<(), PlotError> {
     let e = err(file);
     let root = BitMapBackend::new(file, SIZE).into_drawing_area();
     root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
@@ -57,7 +64,12 @@ pub fn lines(file: &Path, title: &str, x_label: &str, y_label: &str, series: &[(
             .label(*label)
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2)));
     }
-    chart.configure_series_labels().background_style(WHITE.mix(0.85)).border_style(BLACK).draw().map_err(|x| e(x.to_string()))?;
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|x| e(x.to_string()))?;
     root.present().map_err(|x| e(x.to_string()))
 }
 
@@ -91,7 +103,12 @@ pub fn binned(file: &Path, feature: &BinnedFeature) -> Result<(), PlotError> {
     let centre = |b: &crate::regions::Bin| 0.5 * (b.from + b.to);
     let (x0, x1) = range(feature.bins.iter().flat_map(|b| [b.from, b.to]));
     let (y0, y1) = range(feature.bins.iter().flat_map(|b| [b.mean_n - b.ci95_n, b.mean_n + b.ci95_n, 0.0]));
-    let title = format!("{} residual against {} ({})", feature.component.name(), feature.feature.name(), feature.feature.unit());
+    let title = format!(
+        "{} residual against {} ({})",
+        feature.component.name(),
+        feature.feature.name(),
+        feature.feature.unit()
+    );
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 20))
         .margin(10)
@@ -99,7 +116,12 @@ pub fn binned(file: &Path, feature: &BinnedFeature) -> Result<(), PlotError> {
         .y_label_area_size(70)
         .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(|x| e(x.to_string()))?;
-    chart.configure_mesh().x_desc(feature.feature.unit()).y_desc("mean residual (N)").draw().map_err(|x| e(x.to_string()))?;
+    chart
+        .configure_mesh()
+        .x_desc(feature.feature.unit())
+        .y_desc("mean residual (N)")
+        .draw()
+        .map_err(|x| e(x.to_string()))?;
     let upper: Vec<(f64, f64)> = feature.bins.iter().map(|b| (centre(b), b.mean_n + b.ci95_n)).collect();
     let lower: Vec<(f64, f64)> = feature.bins.iter().rev().map(|b| (centre(b), b.mean_n - b.ci95_n)).collect();
     let band: Vec<(f64, f64)> = upper.into_iter().chain(lower).collect();

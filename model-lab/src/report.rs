@@ -52,22 +52,32 @@ pub fn write_compare_report(
 ) -> Result<PathBuf, ReportError> {
     create_dir(dir)?;
     let mut body = String::new();
-    let _ = writeln!(body, "<p>{} samples; force residual RMSE {:.4} N.</p>", comparison.samples, comparison.residual_rmse_total_n);
+    let _ = writeln!(
+        body,
+        "<p>{} samples; force residual RMSE {:.4} N.</p>",
+        comparison.samples, comparison.residual_rmse_total_n
+    );
     body.push_str("<table><tr><th>axis</th><th>residual RMSE (N)</th><th>mean (N)</th><th>fit % (k-step)</th><th>lag-1 autocorr.</th><th>Ljung-Box p</th></tr>\n");
     for (k, axis) in ["x", "y", "z"].iter().enumerate() {
         let w = comparison.whiteness[k];
         let _ = writeln!(
             body,
             "<tr><td>{axis}</td><td>{:.4}</td><td>{:+.4}</td><td>{:.1}</td><td>{:.2}</td><td>{:.3}</td></tr>",
-            comparison.residual_rmse_n[k], comparison.residual_mean_n[k], comparison.prediction_fit_pct[k], w.lag1, w.p_value
+            comparison.residual_rmse_n[k],
+            comparison.residual_mean_n[k],
+            comparison.prediction_fit_pct[k],
+            w.lag1,
+            w.p_value
         );
     }
     body.push_str("</table>\n<h2>Measured against predicted</h2>\n");
     let axis_names = ["x", "y", "z"];
     for (k, axis) in axis_names.iter().enumerate() {
         let file = format!("prediction-{axis}.png");
-        let measured: Vec<(f64, f64)> = series.prediction_t_s.iter().zip(&series.measured).map(|(t, p)| (*t, p[k])).collect();
-        let predicted: Vec<(f64, f64)> = series.prediction_t_s.iter().zip(&series.predicted).map(|(t, p)| (*t, p[k])).collect();
+        let measured: Vec<(f64, f64)> =
+            series.prediction_t_s.iter().zip(&series.measured).map(|(t, p)| (*t, p[k])).collect();
+        let predicted: Vec<(f64, f64)> =
+            series.prediction_t_s.iter().zip(&series.predicted).map(|(t, p)| (*t, p[k])).collect();
         let title = format!("{axis}: measured and {:.2} s-ahead prediction", comparison.horizon_s);
         lines(&dir.join(&file), &title, "time (s)", "m", &[("measured", measured), ("predicted", predicted)])?;
         let _ = writeln!(body, "<img src=\"{file}\">");
@@ -81,8 +91,11 @@ pub fn write_compare_report(
     lines(&dir.join("residual.png"), "force residual m a - F (world axes)", "time (s)", "N", &over_time)?;
     body.push_str("<img src=\"residual.png\">\n<h2>Vertical residual against each flight variable</h2>\n");
     for feature in ALL_FEATURES {
-        let points: Vec<(f64, f64)> =
-            samples.iter().zip(&series.residual).filter_map(|(s, r)| Some((feature.value(s, floor_z_m)?, r.z))).collect();
+        let points: Vec<(f64, f64)> = samples
+            .iter()
+            .zip(&series.residual)
+            .filter_map(|(s, r)| Some((feature.value(s, floor_z_m)?, r.z)))
+            .collect();
         if points.is_empty() {
             continue;
         }
@@ -102,7 +115,12 @@ pub fn write_diagnose_report(dir: &Path, diagnosis: &Diagnosis) -> Result<PathBu
     let _ = writeln!(
         body,
         "<h2>Verdict: {:?}</h2><p>{}</p><p>Held-out force RMSE {:.4} N; noise floor {:.4} N ({}). Validation: {}.</p>",
-        diagnosis.verdict, diagnosis.explanation, diagnosis.heldout_rmse_before, diagnosis.noise_floor_rmse_n, diagnosis.noise_floor_method, diagnosis.validation
+        diagnosis.verdict,
+        diagnosis.explanation,
+        diagnosis.heldout_rmse_before,
+        diagnosis.noise_floor_rmse_n,
+        diagnosis.noise_floor_method,
+        diagnosis.validation
     );
     body.push_str("<h2>Where it fails</h2><table><tr><th>feature</th><th>component</th><th>from</th><th>to</th><th>mean residual (N)</th><th>% of weight</th><th>|t| min</th><th>share</th></tr>\n");
     for r in &diagnosis.regions {
@@ -118,7 +136,12 @@ pub fn write_diagnose_report(dir: &Path, diagnosis: &Diagnosis) -> Result<PathBu
         let _ = writeln!(
             body,
             "<tr><td>{name}</td><td>{}</td><td>{:.4}</td><td>{:.4}</td><td>{:.1}</td><td>{:.1}</td><td>{}</td></tr>",
-            serde_json::Value::Object(c.params.clone()), c.heldout_rmse_before, c.heldout_rmse_after, c.reduction_pct, c.significance_z, c.significant
+            serde_json::Value::Object(c.params.clone()),
+            c.heldout_rmse_before,
+            c.heldout_rmse_after,
+            c.reduction_pct,
+            c.significance_z,
+            c.significant
         );
     }
     body.push_str("</table>\n<ul>\n");

@@ -35,14 +35,21 @@ pub fn effective_pwm(model: &ForceModel, data: &Differentiated, indices: &[usize
             let kernel = data.samples[i].kernel;
             let (start, offset) = (kernel.raw_start as usize, kernel.weights as usize);
             let weights = &data.kernel_weights[offset..offset + kernel.len as usize];
-            core::array::from_fn(|m| weights.iter().enumerate().map(|(j, &w)| f64::from(w) * lagged[start + j][m]).sum())
+            core::array::from_fn(|m| {
+                weights.iter().enumerate().map(|(j, &w)| f64::from(w) * lagged[start + j][m]).sum()
+            })
         })
         .collect()
 }
 
 /// The flight state the force model reads for a sample.
 pub fn flight_state(sample: &KinematicSample) -> FlightState {
-    FlightState { position: sample.position, velocity: sample.velocity, attitude: sample.attitude, body_rates: Vector3::zeros() }
+    FlightState {
+        position: sample.position,
+        velocity: sample.velocity,
+        attitude: sample.attitude,
+        body_rates: Vector3::zeros(),
+    }
 }
 
 /// Root mean square of the residual vectors' norms, N.

@@ -2,6 +2,7 @@
 //! process: the summary's rates, the MCAP recording, `tail` while it runs,
 //! the tracking indices against lockstep, and nothing left on the bus.
 
+#[allow(dead_code)] // not every test binary uses every helper
 mod common;
 
 use std::process::Stdio;

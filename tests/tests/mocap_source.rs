@@ -1,6 +1,7 @@
 //! The mocap process publishes poses only from the configured server's
 //! datagrams, survives garbage, and converts Motive's Y-up to ENU.
 
+#[allow(dead_code)] // not every test binary uses every helper
 mod common;
 
 use std::net::UdpSocket;

@@ -1,6 +1,7 @@
 //! A recorder killed without warning (SIGKILL) leaves an MCAP file whose
 //! flushed chunks read back.
 
+#[allow(dead_code)] // not every test binary uses every helper
 mod common;
 
 use std::time::Duration;

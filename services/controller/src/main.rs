@@ -77,6 +77,11 @@ fn main() -> anyhow::Result<()> {
         }
         sequence += 1;
     }
-    tracing::info!(ticks = sequence, late_ticks = timer.late_count(), missed_deadlines = timer.missed_count(), "stopped");
+    tracing::info!(
+        ticks = sequence,
+        late_ticks = timer.late_count(),
+        missed_deadlines = timer.missed_count(),
+        "stopped"
+    );
     Ok(())
 }

@@ -59,7 +59,9 @@ fn main() -> anyhow::Result<()> {
     while !runtime::shutdown::requested() {
         let (len, from) = match socket.recv_from(&mut buf) {
             Ok(received) => received,
-            Err(e) if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut | ErrorKind::Interrupted) => continue,
+            Err(e) if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut | ErrorKind::Interrupted) => {
+                continue
+            }
             Err(e) => return Err(e).context("receive NatNet datagram"),
         };
         let received_ns = monotonic_now_ns();

@@ -56,7 +56,16 @@ impl<W: Write + Seek> McapRecorder<W> {
         if let AnySample::Pose(pose) = sample {
             let topic = format!("{topic}{FOXGLOVE_SUFFIX}");
             let data = serde_json::to_vec(&pose_in_frame(pose))?;
-            self.write_json(&topic, vehicle, stream, POSE_IN_FRAME, pose_in_frame_schema, &data, log_time_ns, publish_time)?;
+            self.write_json(
+                &topic,
+                vehicle,
+                stream,
+                POSE_IN_FRAME,
+                pose_in_frame_schema,
+                &data,
+                log_time_ns,
+                publish_time,
+            )?;
         }
         if self.last_flush.elapsed() >= FLUSH_PERIOD {
             self.flush()?;
@@ -136,7 +145,8 @@ mod tests {
     fn a_recording_reads_back_with_schemas_and_foxglove_poses() {
         let mut rec = McapRecorder::new(std::io::Cursor::new(Vec::new())).unwrap();
         for i in 0..10u64 {
-            let pose = Pose::new(SampleHeader::new(i * 1000, i), [0.0, 0.0, i as f64], [1.0, 0.0, 0.0, 0.0], 1, true, 0.0);
+            let pose =
+                Pose::new(SampleHeader::new(i * 1000, i), [0.0, 0.0, i as f64], [1.0, 0.0, 0.0, 0.0], 1, true, 0.0);
             rec.write("cf1", &AnySample::Pose(pose), i * 1000 + 5).unwrap();
         }
         let bytes = rec.finish().unwrap().into_inner();

@@ -25,7 +25,9 @@ fn schema_of(value: &Value) -> Value {
             json!({ "type": "object", "properties": properties })
         }
         Value::Array(items) => match items.first() {
-            Some(first) => json!({ "type": "array", "items": schema_of(first), "minItems": items.len(), "maxItems": items.len() }),
+            Some(first) => {
+                json!({ "type": "array", "items": schema_of(first), "minItems": items.len(), "maxItems": items.len() })
+            }
             None => json!({ "type": "array" }),
         },
         Value::Number(n) if n.is_u64() || n.is_i64() => json!({ "type": "integer" }),

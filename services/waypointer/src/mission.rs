@@ -383,7 +383,16 @@ duration_s = 15.0
             .filter(|name| name.ends_with(".toml"))
             .collect();
         names.sort();
-        assert_eq!(names, ["box.toml", "ground-effect-cycles.toml", "ground-effect-short.toml"]);
+        assert_eq!(
+            names,
+            [
+                "box.toml",
+                "ground-effect-cycles.toml",
+                "ground-effect-short.toml",
+                "model-lab-excitation.toml",
+                "model-lab-hover.toml"
+            ]
+        );
         for name in &names {
             let mission = shipped(name);
             assert!(mission.duration_s() > 0.0, "{name}");

@@ -151,7 +151,9 @@ fn load(data: &DataArgs) -> anyhow::Result<(Model, Vec<Flight>, Differentiated)>
 
 fn read_log(path: &Path, map: Option<&ColumnMap>) -> anyhow::Result<Flight> {
     match path.extension().and_then(|e| e.to_str()) {
-        Some("mcap") => bail!("{}: MCAP input is not supported yet; export the flight to the CSV schema", path.display()),
+        Some("mcap") => {
+            bail!("{}: MCAP input is not supported yet; export the flight to the CSV schema", path.display())
+        }
         _ => Ok(read_csv_log(path, map)?),
     }
 }
@@ -166,7 +168,8 @@ fn bar(len: u64, message: &'static str) -> ProgressBar {
 }
 
 fn write_json(file: &Path, value: &impl serde::Serialize) -> anyhow::Result<()> {
-    std::fs::write(file, serde_json::to_string_pretty(value)?).with_context(|| format!("writing {}", file.display()))?;
+    std::fs::write(file, serde_json::to_string_pretty(value)?)
+        .with_context(|| format!("writing {}", file.display()))?;
     println!("wrote {}", file.display());
     Ok(())
 }
@@ -175,13 +178,30 @@ fn run_compare(data: &DataArgs, horizon_s: f64) -> anyhow::Result<()> {
     let (model, flights, diff) = load(data)?;
     let (comparison, series) = compare(&model, &diff, horizon_s);
     println!("{} flight(s), {} samples, model {}", flights.len(), comparison.samples, data.model.display());
-    println!("force residual RMSE x {:.4}  y {:.4}  z {:.4}  total {:.4} N", comparison.residual_rmse_n[0], comparison.residual_rmse_n[1], comparison.residual_rmse_n[2], comparison.residual_rmse_total_n);
-    println!("{:.2} s-ahead position fit: x {:.1} %  y {:.1} %  z {:.1} %", horizon_s, comparison.prediction_fit_pct[0], comparison.prediction_fit_pct[1], comparison.prediction_fit_pct[2]);
+    println!(
+        "force residual RMSE x {:.4}  y {:.4}  z {:.4}  total {:.4} N",
+        comparison.residual_rmse_n[0],
+        comparison.residual_rmse_n[1],
+        comparison.residual_rmse_n[2],
+        comparison.residual_rmse_total_n
+    );
+    println!(
+        "{:.2} s-ahead position fit: x {:.1} %  y {:.1} %  z {:.1} %",
+        horizon_s, comparison.prediction_fit_pct[0], comparison.prediction_fit_pct[1], comparison.prediction_fit_pct[2]
+    );
     for (axis, w) in ["x", "y", "z"].iter().zip(&comparison.whiteness) {
-        println!("residual {axis}: lag-1 autocorrelation {:.2}, Ljung-Box p {:.3} ({})", w.lag1, w.p_value, if w.white { "white" } else { "not white" });
+        println!(
+            "residual {axis}: lag-1 autocorrelation {:.2}, Ljung-Box p {:.3} ({})",
+            w.lag1,
+            w.p_value,
+            if w.white { "white" } else { "not white" }
+        );
     }
     for c in &comparison.cross_correlation {
-        println!("residual {} vs {:<16} r = {:+.2} (peak {:+.2} at {:+.3} s)", c.axis, c.input, c.at_lag_0, c.peak, c.peak_lag_s);
+        println!(
+            "residual {} vs {:<16} r = {:+.2} (peak {:+.2} at {:+.3} s)",
+            c.axis, c.input, c.at_lag_0, c.peak, c.peak_lag_s
+        );
     }
     if let Some(file) = &data.json {
         write_json(file, &comparison)?;
@@ -202,22 +222,43 @@ fn run_diagnose(data: &DataArgs) -> anyhow::Result<()> {
     };
     let diagnosis = diagnose(&model, &diff, &DiagnoseOptions::default(), &progress);
     bar.finish_and_clear();
-    println!("{} flight(s), {} samples, model {}; {}", flights.len(), diagnosis.samples, data.model.display(), diagnosis.validation);
+    println!(
+        "{} flight(s), {} samples, model {}; {}",
+        flights.len(),
+        diagnosis.samples,
+        data.model.display(),
+        diagnosis.validation
+    );
     println!("\nverdict: {}", serde_json::to_value(diagnosis.verdict)?.as_str().unwrap_or("?"));
     println!("{}", diagnosis.explanation);
     println!("\nwhere it fails (largest share first):");
     for r in diagnosis.regions.iter().take(8) {
         println!(
             "  {:<16} {:>9.3} to {:>9.3} {:<4} {:<14} mean {:+.4} N ({:+.2} % of weight), |t| >= {:.1}, share {:.3}",
-            r.feature.name(), r.from, r.to, r.unit, r.component.name(), r.mean_residual_n, r.mean_residual_pct_weight, r.significance_t, r.share
+            r.feature.name(),
+            r.from,
+            r.to,
+            r.unit,
+            r.component.name(),
+            r.mean_residual_n,
+            r.mean_residual_pct_weight,
+            r.significance_t,
+            r.share
         );
     }
-    println!("\ncandidates (held-out force RMSE {:.4} N, noise floor {:.4} N):", diagnosis.heldout_rmse_before, diagnosis.noise_floor_rmse_n);
+    println!(
+        "\ncandidates (held-out force RMSE {:.4} N, noise floor {:.4} N):",
+        diagnosis.heldout_rmse_before, diagnosis.noise_floor_rmse_n
+    );
     for c in &diagnosis.ranking {
         let name = c.form.map_or(c.effect.to_string(), |f| format!("{}/{f}", c.effect));
         println!(
             "  {name:<30} after {:.4} N  {:>+6.1} %  z {:>5.1}  {}  {}",
-            c.heldout_rmse_after, -c.reduction_pct, c.significance_z, if c.significant { "*" } else { " " }, serde_json::Value::Object(c.params.clone())
+            c.heldout_rmse_after,
+            -c.reduction_pct,
+            c.significance_z,
+            if c.significant { "*" } else { " " },
+            serde_json::Value::Object(c.params.clone())
         );
     }
     for s in &diagnosis.skipped {

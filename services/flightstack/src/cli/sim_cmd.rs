@@ -3,23 +3,14 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
-use clap::{Subcommand, ValueEnum};
+use clap::Subcommand;
 use controller::{ControllerChoice, ControllerConfig};
 use indicatif::{ProgressBar, ProgressStyle};
 use sim_plant::checks::run_checks;
 use sim_plant::plant_file::PlantConfig;
 use waypointer::Mission;
 
-use crate::experiment::record::{log_path, record_flight, Recording, WrittenLog};
-
-/// Log formats `sim record` writes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum LogFormat {
-    /// The model lab's CSV schema, one `flight-NNN.csv` per flight.
-    Csv,
-    /// Flightstack MCAP recordings.
-    Mcap,
-}
+use crate::experiment::record::{log_path, record_flight, LogFormat, Recording, WrittenLog};
 
 fn parse_controller(name: &str) -> Result<ControllerChoice, String> {
     ControllerChoice::parse(name)
@@ -76,9 +67,6 @@ pub enum SimCommand {
 pub fn run(command: SimCommand) -> anyhow::Result<()> {
     match command {
         SimCommand::Record { plant, mission, flights, seed, out, format, controller } => {
-            if format == LogFormat::Mcap {
-                anyhow::bail!("mcap output not available yet; use --format csv");
-            }
             let plant = PlantConfig::load(&plant)?;
             let mission_file = mission;
             let mission = Mission::load(&mission_file)?;
@@ -99,8 +87,9 @@ pub fn run(command: SimCommand) -> anyhow::Result<()> {
             for index in 0..flights {
                 bar.set_message(format!("flight {}/{flights}", index + 1));
                 let done = mission.duration_s() * f64::from(index);
-                let path = log_path(&out, index);
-                written.push(record_flight(&recording, index, &path, |t| bar.set_position((done + t) as u64))?);
+                let path = log_path(&out, index, format);
+                let progress = |t: f64| bar.set_position((done + t) as u64);
+                written.push(record_flight(&recording, index, format, &path, progress)?);
             }
             bar.finish_and_clear();
             println!(

@@ -204,6 +204,33 @@ mod tests {
     }
 
     #[test]
+    fn observing_frames_changes_nothing_and_pairs_each_with_its_capture_instant() {
+        let text = "[[segment]]\nkind = \"idle\"\nduration_s = 0.5\n[[segment]]\nkind = \"takeoff\"\nheight_m = 0.2\nduration_s = 1.5\n";
+        let mission = Mission::from_toml(text, "hop.toml").unwrap();
+        let plant = PlantConfig::thesis_default();
+        let setup = FlightSetup {
+            plant: &plant,
+            controller: ControllerConfig::thesis(),
+            choice: ControllerChoice::Pid,
+            mission: &mission,
+            seed: 2,
+        };
+        let mut frames = Vec::new();
+        let observed = fly_observed(&setup, |_| {}, |r| frames.push(*r));
+        assert_eq!(observed, fly(&setup, |_| {}));
+        assert!((frames.len() as f64 - 2.0 * plant.mocap.rate_hz).abs() <= 2.0, "{} frames", frames.len());
+        for r in &frames {
+            let latency = r.frame.delivery_time_s - r.frame.capture_time_s;
+            assert!((latency - plant.mocap.latency_s).abs() < 1e-9, "latency {latency}");
+            // The take-off's first command reaches the motors on the firmware tick at 0.5 s.
+            let t = r.frame.capture_time_s;
+            if t <= 0.5 + 1e-9 || t > 0.51 {
+                assert_eq!(t <= 0.5 + 1e-9, r.vehicle.motor_pwm == [0; 4], "motors at {t} s: {r:?}");
+            }
+        }
+    }
+
+    #[test]
     fn each_axis_moves_toward_a_positive_error_whatever_the_heading() {
         let ground = PlantConfig::thesis_default().vehicle.geometry.contact_offset_m;
         for yaw in [0.0, std::f64::consts::FRAC_PI_2] {

@@ -1,7 +1,9 @@
 //! `flightstack sim record`: a mission flown several times in lockstep with a
-//! truth plant, each flight written as a log in the model lab's CSV schema
-//! (`model_lab::csv_log`), at the motion-capture rate, as a real lab's logger
-//! would write it:
+//! truth plant, each flight written at the motion-capture rate as a real
+//! lab's logger would write it, either as a log in the model lab's CSV schema
+//! (`model_lab::csv_log`) or as a flightstack MCAP recording (`pose` and
+//! `vehicle-telemetry` streams of vehicle [`RECORDED_VEHICLE`], as the
+//! recorder process writes them). The CSV columns:
 //!
 //! - `t`: the frame's capture time, s of simulated time (0 at the start);
 //! - `x, y, z, qw..qz`: the measured pose, with the plant's motion-capture
@@ -12,19 +14,26 @@
 //!
 //! A log says nothing of the plant's effects: that is what the model lab must find.
 
+use std::fs::File;
+use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use controller::{ControllerChoice, ControllerConfig};
+use ipc_types::{SampleHeader, VehicleTelemetry};
 use model_lab::csv_log::CsvLogWriter;
 use model_lab::dataset::LogSample;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
+use recorder::{AnySample, McapRecorder};
 use sim_plant::plant_file::PlantConfig;
 use waypointer::Mission;
 
-use super::flight::{fly_observed, FlightSetup, FrameRecord};
+use super::flight::{fly_observed, pose_from, FlightSetup, FrameRecord};
+
+/// The vehicle name MCAP recordings are written for (the processes' default).
+pub const RECORDED_VEHICLE: &str = "cf1";
 
 /// Standard deviation of the logged battery voltage's noise, V (the
 /// Crazyflie's `pm.vbat` reads to about 10 mV).
@@ -35,6 +44,15 @@ const VBAT_SEED_SALT: u64 = 0x7662_6174_5f6e_6f69;
 
 /// Horizontal speed is estimated over this time span, s.
 const SPEED_SPAN_S: f64 = 0.1;
+
+/// Log formats `sim record` writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum LogFormat {
+    /// The model lab's CSV schema, one `flight-NNN.csv` per flight.
+    Csv,
+    /// Flightstack MCAP recordings, one `flight-NNN.mcap` per flight.
+    Mcap,
+}
 
 /// What to record.
 #[derive(Debug, Clone)]
@@ -70,16 +88,21 @@ pub struct WrittenLog {
     pub vbat_v: (f64, f64),
 }
 
-/// The log file of flight `index` in `dir`: `flight-000.csv`, ...
-pub fn log_path(dir: &Path, index: u32) -> PathBuf {
-    dir.join(format!("flight-{index:03}.csv"))
+/// The log file of flight `index` in `dir`: `flight-000.csv` (or `.mcap`), ...
+pub fn log_path(dir: &Path, index: u32, format: LogFormat) -> PathBuf {
+    let extension = match format {
+        LogFormat::Csv => "csv",
+        LogFormat::Mcap => "mcap",
+    };
+    dir.join(format!("flight-{index:03}.{extension}"))
 }
 
-/// Flies flight `index` of `recording` and writes its log to `path`;
-/// `progress` receives the simulated seconds flown.
+/// Flies flight `index` of `recording` and writes its log to `path` in
+/// `format`; `progress` receives the simulated seconds flown.
 pub fn record_flight(
     recording: &Recording,
     index: u32,
+    format: LogFormat,
     path: &Path,
     progress: impl FnMut(f64),
 ) -> anyhow::Result<WrittenLog> {
@@ -93,16 +116,26 @@ pub fn record_flight(
     };
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ VBAT_SEED_SALT);
     let noise = Normal::new(0.0, VBAT_NOISE_V).expect("a positive standard deviation");
+    let mut frames = Vec::new();
     let mut samples = Vec::new();
     fly_observed(&setup, progress, |r: &FrameRecord| {
+        frames.push(*r);
         samples.push(LogSample {
             t_s: r.frame.capture_time_s,
             position: r.frame.position,
             attitude: r.frame.attitude,
-            pwm: r.motor_pwm.map(f64::from),
-            vbat: Some(r.battery_voltage_v + noise.sample(&mut rng)),
+            pwm: r.vehicle.motor_pwm.map(f64::from),
+            vbat: Some(r.vehicle.battery_voltage_v + noise.sample(&mut rng)),
         });
     });
+    match format {
+        LogFormat::Csv => write_csv(recording, seed, index, path, &samples)?,
+        LogFormat::Mcap => write_mcap(path, &frames, &samples)?,
+    }
+    summarize(path, &samples, recording.plant).with_context(|| format!("{}: no frames recorded", path.display()))
+}
+
+fn write_csv(recording: &Recording, seed: u64, index: u32, path: &Path, samples: &[LogSample]) -> anyhow::Result<()> {
     let comments = [
         format!(
             "flightstack sim record: mission {}, controller {}, seed {seed}, flight {index}",
@@ -112,11 +145,37 @@ pub fn record_flight(
         "t: capture time (s); x y z (m, world, z up); qw qx qy qz (body to world); m1..m4 PWM; vbat (V)".to_string(),
     ];
     let mut writer = CsvLogWriter::create(path, &comments)?;
-    for sample in &samples {
+    for sample in samples {
         writer.write(sample)?;
     }
-    writer.finish()?;
-    summarize(path, &samples, recording.plant).with_context(|| format!("{}: no frames recorded", path.display()))
+    Ok(writer.finish()?)
+}
+
+/// Writes each frame as a `pose` sample (stamped with its capture time,
+/// received at its delivery time) and a `vehicle-telemetry` sample of the
+/// same instant (onboard estimate, motor commands, the logged voltage).
+fn write_mcap(path: &Path, frames: &[FrameRecord], samples: &[LogSample]) -> anyhow::Result<()> {
+    let file = File::create(path).with_context(|| format!("{}: cannot write", path.display()))?;
+    let mut mcap = McapRecorder::new(BufWriter::new(file))?;
+    for (sequence, (record, sample)) in (0u64..).zip(frames.iter().zip(samples)) {
+        let pose = pose_from(&record.frame, sequence);
+        let received_ns = (record.frame.delivery_time_s * 1e9).round() as u64;
+        let (euler, rates) = record.vehicle.onboard.map_or(([0.0; 3], [0.0; 3]), |r| (r.euler, r.gyro.into()));
+        let telemetry = VehicleTelemetry {
+            header: SampleHeader::new(pose.header.timestamp_ns, sequence),
+            roll_rad: euler[0] as f32,
+            pitch_rad: euler[1] as f32,
+            yaw_rad: euler[2] as f32,
+            body_rates_radps: rates.map(|r: f64| r as f32),
+            battery_v: sample.vbat.unwrap_or_default() as f32,
+            link_quality: 1.0,
+            motor_pwm: record.vehicle.motor_pwm,
+        };
+        mcap.write(RECORDED_VEHICLE, &AnySample::Pose(pose), received_ns)?;
+        mcap.write(RECORDED_VEHICLE, &AnySample::VehicleTelemetry(telemetry), received_ns)?;
+    }
+    mcap.finish()?;
+    Ok(())
 }
 
 fn summarize(path: &Path, samples: &[LogSample], plant: &PlantConfig) -> Option<WrittenLog> {
@@ -161,8 +220,16 @@ mod tests {
         };
         let dir = std::env::temp_dir().join(format!("flightstack-record-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        let path = log_path(&dir, 0);
-        let written = record_flight(&recording, 0, &path, |_| {}).unwrap();
+        let path = log_path(&dir, 0, LogFormat::Csv);
+        let written = record_flight(&recording, 0, LogFormat::Csv, &path, |_| {}).unwrap();
+        let mcap = log_path(&dir, 1, LogFormat::Mcap);
+        let in_mcap = record_flight(&recording, 1, LogFormat::Mcap, &mcap, |_| {}).unwrap();
+        let bytes = std::fs::read(&mcap).unwrap();
+        let topics: Vec<String> =
+            mcap::MessageStream::new(&bytes).unwrap().map(|m| m.unwrap().channel.topic.clone()).collect();
+        for topic in ["/cf1/pose", "/cf1/vehicle-telemetry"] {
+            assert_eq!(topics.iter().filter(|t| *t == topic).count(), in_mcap.frames, "{topic}");
+        }
         let flight = model_lab::csv_log::read_csv_log(&path, None).unwrap();
         let text = std::fs::read_to_string(&path).unwrap();
         std::fs::remove_dir_all(&dir).unwrap();

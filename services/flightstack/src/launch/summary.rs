@@ -123,9 +123,10 @@ pub fn print(summary: &Summary) {
             v.controller, v.flown_s, v.deadline_misses, v.max_pose_latency_ms
         );
         println!("{:<10} {:<16} {:>16} {:>16}", "section", "index", "multi-process", "lockstep");
-        for (label, flight, lockstep) in
-            [("take-off", &v.tracking.takeoff, &v.lockstep.takeoff), ("landing", &v.tracking.landing, &v.lockstep.landing)]
-        {
+        for (label, flight, lockstep) in [
+            ("take-off", &v.tracking.takeoff, &v.lockstep.takeoff),
+            ("landing", &v.tracking.landing, &v.lockstep.landing),
+        ] {
             let rows = [
                 ("SSE (cm)", flight.sse_cm, lockstep.sse_cm),
                 ("MSE (1e-4 m^2)", flight.mse_1e4, lockstep.mse_1e4),

@@ -1,0 +1,152 @@
+//! The model lab's whole loop through the CLI, on data with a hidden effect:
+//! `sim record` with a truth plant, then `model diagnose`, `model add`,
+//! `model diagnose` again and `model history`, as a user runs them.
+
+#[allow(dead_code)]
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use serde_json::Value;
+
+/// Runs `flightstack` with `args`, asserting success; returns stdout.
+fn flightstack(args: &[&str]) -> String {
+    let output = Command::new(common::binaries().join("flightstack")).args(args).output().expect("flightstack runs");
+    assert!(output.status.success(), "flightstack {args:?} failed:\n{}", String::from_utf8_lossy(&output.stderr));
+    String::from_utf8_lossy(&output.stdout).into_owned()
+}
+
+/// A scratch folder with logs of three flights of the excitation mission
+/// flown with `truth` (a file in deploy/plants), and a copy of the base model.
+struct Lab {
+    dir: PathBuf,
+    logs: Vec<String>,
+    model: String,
+}
+
+impl Lab {
+    fn record(test: &str, truth: &str) -> Self {
+        let dir = common::scratch(test);
+        let repo = common::repo();
+        let plant = repo.join("deploy/plants").join(truth);
+        let mission = repo.join("deploy/missions/model-lab-excitation.toml");
+        let logs_dir = dir.join("logs");
+        flightstack(&[
+            "sim",
+            "record",
+            "--plant",
+            path(&plant),
+            "--mission",
+            path(&mission),
+            "--flights",
+            "3",
+            "--seed",
+            "21",
+            "--out",
+            path(&logs_dir),
+        ]);
+        let model = dir.join("model.toml");
+        std::fs::copy(repo.join("deploy/models/crazyflie-base.toml"), &model).unwrap();
+        let logs = (0..3).map(|i| path(&logs_dir.join(format!("flight-{i:03}.csv"))).to_string()).collect();
+        Self { dir, logs, model: path(&model).to_string() }
+    }
+
+    /// Diagnoses the logs against the current model; returns the JSON.
+    fn diagnose(&self, round: usize) -> (Value, String) {
+        let json = path(&self.dir.join(format!("diagnosis-{round}.json"))).to_string();
+        let mut args = vec!["model", "diagnose"];
+        args.extend(self.logs.iter().map(String::as_str));
+        args.extend(["--model", &self.model, "--json", &json]);
+        flightstack(&args);
+        (serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap(), json)
+    }
+
+    fn add(&self, effect: &str, form: Option<&str>, diagnosis: &str) {
+        let mut args = vec!["model", "add", effect, "--model", &self.model, "--from", diagnosis];
+        if let Some(form) = form {
+            args.extend(["--form", form]);
+        }
+        flightstack(&args);
+    }
+}
+
+impl Drop for Lab {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
+}
+
+fn path(p: &Path) -> &str {
+    p.to_str().expect("a UTF-8 path")
+}
+
+fn best(diagnosis: &Value) -> (&str, Option<&str>) {
+    let top = &diagnosis["ranking"][0];
+    (top["effect"].as_str().unwrap(), top["form"].as_str())
+}
+
+#[test]
+fn hidden_ground_effect_is_found_added_and_its_height_dependence_disappears() {
+    let lab = Lab::record("ge-hidden", "truth-ground-effect.toml");
+    let (first, first_json) = lab.diagnose(1);
+    assert_eq!(first["verdict"], "missing-effect", "{}", first["explanation"]);
+    assert_eq!(best(&first).0, "ground-effect");
+    let region = &first["regions"][0];
+    assert_eq!(region["feature"], "height", "the low-height region comes first: {}", first["regions"]);
+    assert!(region["to"].as_f64().unwrap() < 0.15, "{region}");
+    for key in ["from", "to", "mean_residual_n", "share"] {
+        assert!(region[key].is_number(), "regions[0].{key}");
+    }
+    for key in ["params", "heldout_rmse_before", "heldout_rmse_after", "reduction_pct"] {
+        assert!(!first["ranking"][0][key].is_null(), "ranking[0].{key}");
+    }
+
+    lab.add("ground-effect", best(&first).1, &first_json);
+    let (second, _) = lab.diagnose(2);
+    let (before, after) =
+        (first["heldout_rmse_before"].as_f64().unwrap(), second["heldout_rmse_before"].as_f64().unwrap());
+    assert!(after <= 0.5 * before, "held-out force RMSE {before} N -> {after} N is not a 50 % fall");
+    let height_regions: Vec<&Value> =
+        second["regions"].as_array().unwrap().iter().filter(|r| r["feature"] == "height").collect();
+    assert!(height_regions.is_empty(), "height dependence left: {height_regions:?}");
+    assert_eq!(second["verdict"], "adequate", "{}", second["explanation"]);
+
+    let history = flightstack(&["model", "history", &lab.model]);
+    assert!(history.contains("ground-effect"), "{history}");
+}
+
+#[test]
+fn nothing_hidden_is_adequate() {
+    let lab = Lab::record("none-hidden", "truth-none.toml");
+    let (diagnosis, _) = lab.diagnose(1);
+    assert_eq!(diagnosis["verdict"], "adequate", "{}", diagnosis["explanation"]);
+}
+
+#[test]
+fn drag_battery_sag_and_motor_lag_are_each_found() {
+    for (truth, effect) in
+        [("truth-drag.toml", "drag"), ("truth-battery-sag.toml", "battery-sag"), ("truth-motor-lag.toml", "motor-lag")]
+    {
+        let lab = Lab::record(&format!("hidden-{effect}"), truth);
+        let (diagnosis, _) = lab.diagnose(1);
+        assert_eq!(diagnosis["verdict"], "missing-effect", "{truth}: {}", diagnosis["explanation"]);
+        assert_eq!(best(&diagnosis).0, effect, "{truth}: {}", diagnosis["explanation"]);
+    }
+}
+
+#[test]
+fn two_hidden_effects_are_found_in_two_rounds() {
+    let lab = Lab::record("two-hidden", "truth-ground-effect-and-drag.toml");
+    let (first, first_json) = lab.diagnose(1);
+    assert_eq!(best(&first).0, "ground-effect", "{}", first["explanation"]);
+    lab.add("ground-effect", best(&first).1, &first_json);
+    let (second, second_json) = lab.diagnose(2);
+    assert_eq!(second["verdict"], "missing-effect", "{}", second["explanation"]);
+    assert_eq!(best(&second).0, "drag", "{}", second["explanation"]);
+    lab.add("drag", best(&second).1, &second_json);
+    let (third, _) = lab.diagnose(3);
+    assert_eq!(third["verdict"], "adequate", "{}", third["explanation"]);
+    let rmse = |d: &Value| d["heldout_rmse_before"].as_f64().unwrap();
+    assert!(rmse(&third) < rmse(&second) && rmse(&second) < rmse(&first));
+}
