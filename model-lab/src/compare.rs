@@ -149,6 +149,8 @@ fn predict(
     let pwm = effective_pwm(model, data, &all);
     let mass = model.total_mass_kg();
     let times = laid_end_to_end(samples);
+    // Samples left out (resting on the floor) leave holes: never predict across one.
+    let max_step = 2.5 * median_dt(samples);
     let (mut measured, mut predicted, mut at) = (Vec::new(), Vec::new(), Vec::new());
     for i in 0..samples.len() {
         let start = &samples[i];
@@ -157,6 +159,7 @@ fn predict(
         while j + 1 < samples.len()
             && samples[j + 1].flight == start.flight
             && samples[j + 1].segment == start.segment
+            && samples[j + 1].t_s - samples[j].t_s <= max_step
             && samples[j].t_s < start.t_s + horizon_s - 1e-9
         {
             let s = &samples[j];
@@ -211,7 +214,8 @@ fn cross_correlations(
         let at = |lag: isize| {
             let n = input.len() as isize;
             let (a, b): (Vec<f64>, Vec<f64>) = (0..n)
-                .filter_map(|i| (0..n).contains(&(i + lag)).then(|| (input[i as usize], residual[(i + lag) as usize])))
+                .filter(|i| (0..n).contains(&(i + lag)))
+                .map(|i| (input[i as usize], residual[(i + lag) as usize]))
                 .unzip();
             correlation(&a, &b)
         };

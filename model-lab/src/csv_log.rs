@@ -3,8 +3,8 @@
 //! # The schema
 //!
 //! - A header line naming the columns; lines starting with `#` are comments
-//!   and may stand anywhere (before the header too); blank lines are skipped.
-//!   Fields may be padded with spaces.
+//!   and may stand anywhere (before the header too); blank lines are skipped;
+//!   a UTF-8 byte-order mark is allowed. Fields may be padded with spaces.
 //! - Required columns, in any order:
 //!   - `t`: time, s (any origin);
 //!   - `x`, `y`, `z`: position, m, world frame with z up and the floor at z = 0;
@@ -21,11 +21,14 @@
 //! normalized to 0..1, a position offset.
 //!
 //! A value that is not a number, not finite, or a PWM outside 0..65535 (after
-//! scaling) is an error naming the file, line and column. Samples are never
-//! interpolated: the flight is split into segments (see
-//! [`crate::dataset::split_segments`]) wherever time steps back or jumps by
-//! more than [`GAP_MEDIAN_INTERVALS`] times the median sample interval, and at
-//! least [`MIN_GAP_S`].
+//! scaling) is an error naming the file, line and column; a missing required
+//! column is an error naming the file and the column (and the log's name for
+//! it, with a map). Samples are never interpolated: a time step longer than
+//! [`GAP_MEDIAN_INTERVALS`] (5) times the median sample interval, and at
+//! least [`MIN_GAP_S`] (20 ms), starts a new segment (at 120 Hz: steps over
+//! 42 ms), and a sample that steps back in time (or repeats one) is dropped;
+//! both are reported in the flight's notes (see
+//! [`crate::dataset::split_segments`]).
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -102,8 +105,28 @@ pub enum LogError {
         /// What is wrong.
         reason: String,
     },
-    /// The log has a header but no samples.
-    #[error("{file}: no samples after the header")]
+    /// A recording's message cannot be used.
+    #[error("{file}: message {index} on `{topic}`: {reason}")]
+    Message {
+        /// The file.
+        file: PathBuf,
+        /// The message's index in the file, from 0.
+        index: usize,
+        /// Its topic.
+        topic: String,
+        /// What is wrong (naming the field).
+        reason: String,
+    },
+    /// The file is not a recording the lab can read.
+    #[error("{file}: {reason}")]
+    Recording {
+        /// The file.
+        file: PathBuf,
+        /// Why.
+        reason: String,
+    },
+    /// The log has no samples.
+    #[error("{file}: no samples")]
     Empty {
         /// The file.
         file: PathBuf,
@@ -131,13 +154,28 @@ pub fn read_csv_log(path: &Path, map: Option<&ColumnMap>) -> Result<Flight, LogE
         let line = record.position().map_or(0, |p| p.line());
         samples.push(Row { path, line, map, record: &record }.sample(&layout)?);
     }
+    into_flight(path, samples, Vec::new())
+}
+
+/// The flight of `samples` read from `path`, split into segments at gaps
+/// (see [`gap_threshold_s`]), with the reader's `notes` first.
+pub(crate) fn into_flight(path: &Path, samples: Vec<LogSample>, mut notes: Vec<String>) -> Result<Flight, LogError> {
     if samples.is_empty() {
         return Err(LogError::Empty { file: path.to_path_buf() });
     }
     let name = path.display().to_string();
     let max_gap_s = gap_threshold_s(&samples);
-    let (segments, notes) = split_segments(samples, max_gap_s, &name);
+    let (segments, split_notes) = split_segments(samples, max_gap_s, &name);
+    notes.extend(split_notes);
     Ok(Flight { name, segments, notes })
+}
+
+/// `q` normalized, or why it cannot be (zero norm).
+pub(crate) fn unit_quaternion(q: Quaternion<f64>) -> Result<UnitQuaternion<f64>, String> {
+    if q.norm() < MIN_QUATERNION_NORM {
+        return Err(format!("the quaternion (w, x, y, z) = {:?} has zero norm", q.coords));
+    }
+    Ok(UnitQuaternion::from_quaternion(q))
 }
 
 /// The largest time step within a segment, s: [`GAP_MEDIAN_INTERVALS`] times
@@ -215,10 +253,8 @@ impl Row<'_> {
             *value = self.number(ours, index)?;
         }
         let offset = Vector3::from(self.map.position_offset_m);
-        let q = Quaternion::new(values[4], values[5], values[6], values[7]);
-        if q.norm() < MIN_QUATERNION_NORM {
-            return Err(self.error("qw", format!("the quaternion (qw, qx, qy, qz) = {:?} has zero norm", q.coords)));
-        }
+        let attitude = unit_quaternion(Quaternion::new(values[4], values[5], values[6], values[7]))
+            .map_err(|reason| self.error("qw", reason))?;
         let mut pwm = [0.0; 4];
         for (i, p) in pwm.iter_mut().enumerate() {
             let raw = values[8 + i];
@@ -237,7 +273,7 @@ impl Row<'_> {
         Ok(LogSample {
             t_s: values[0] * self.map.time_unit.seconds(),
             position: Vector3::new(values[1], values[2], values[3]) + offset,
-            attitude: UnitQuaternion::from_quaternion(q),
+            attitude,
             pwm,
             vbat,
         })
@@ -303,11 +339,11 @@ mod tests {
     }
 
     #[test]
-    fn reads_the_schema_with_comments_extra_columns_and_padding() {
+    fn reads_the_schema_with_a_byte_order_mark_comments_extra_columns_and_padding() {
         let dir = TestDir::new("csv-happy");
         let text = format!(
-            "# recorded in the lab\n{HEADER},note\n0.00, 0, 0, 0.015, 2, 0, 0, 0, 0, 0, 0, 0, 4.2, idle\n\
-             # a comment in the middle\n0.01,0.1,0.2,0.3,1,0,0,0,40000,40001,40002,40003,,x\n"
+            "\u{feff}# recorded in the lab\n{HEADER},note\n0.00, 0, 0, 0.015, 2, 0, 0, 0, 0, 0, 0, 0, 4.2, idle\n\
+             # a comment in the middle\n\n0.01,0.1,0.2,0.3,1,0,0,0,40000,40001,40002,40003,,x\n"
         );
         let flight = read(&dir, "ok.csv", &text).unwrap();
         assert_eq!(flight.segments.len(), 1);

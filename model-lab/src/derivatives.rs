@@ -124,9 +124,9 @@ pub fn differentiate(flights: &[Flight], half_window_s: f64) -> Differentiated {
                     out.edge_samples_dropped += 1;
                     continue;
                 };
-                for axis in 0..3 {
-                    let d = centre.position[axis] - fit.value[axis];
-                    noise_sq[axis] += d * d / (1.0 - fit.centre_leverage).max(1e-6);
+                let scatter = centre.position - fit.value;
+                for (sum, d) in noise_sq.iter_mut().zip(scatter.iter()) {
+                    *sum += d * d / (1.0 - fit.centre_leverage).max(1e-6);
                 }
                 noise_n += 1;
                 acc_var_sum += fit.acceleration_variance_factor;
@@ -210,15 +210,17 @@ impl LocalQuadratic {
             })
             .collect();
         let n = window.len();
-        let mut kernel: Vec<f64> = (0..n)
-            .map(|k| {
-                let tk = window[k].t_s;
-                let peano: f64 = window.iter().zip(&w).map(|(s, wj)| wj * (s.t_s - tk).max(0.0)).sum();
-                let left = if k > 0 { tk - window[k - 1].t_s } else { 0.0 };
-                let right = if k + 1 < n { window[k + 1].t_s - tk } else { 0.0 };
-                peano * 0.5 * (left + right)
-            })
-            .collect();
+        // Suffix sums make it O(n): K(t_k) = sum_{j > k} w_j t_j - t_k sum_{j > k} w_j.
+        let (mut s0, mut s1) = (0.0, 0.0);
+        let mut kernel = vec![0.0; n];
+        for k in (0..n).rev() {
+            let tk = window[k].t_s - t_centre;
+            let left = if k > 0 { window[k].t_s - window[k - 1].t_s } else { 0.0 };
+            let right = if k + 1 < n { window[k + 1].t_s - window[k].t_s } else { 0.0 };
+            kernel[k] = (s1 - tk * s0) * 0.5 * (left + right);
+            s0 += w[k];
+            s1 += w[k] * tk;
+        }
         let total: f64 = kernel.iter().sum();
         if total.abs() < 1e-12 {
             return None;

@@ -20,6 +20,8 @@ use crate::stats::{autocorrelation, effective_n};
 pub struct DiagnoseOptions {
     /// Most samples a single fit uses (evenly spread), for speed.
     pub max_fit_samples: usize,
+    /// Most held-out samples scored per fold (evenly spread), for speed.
+    pub max_heldout_samples: usize,
     /// Most folds.
     pub max_folds: usize,
     /// Length of the blocks the held-out improvement is tested over, s.
@@ -36,6 +38,7 @@ impl Default for DiagnoseOptions {
     fn default() -> Self {
         Self {
             max_fit_samples: 6000,
+            max_heldout_samples: 40_000,
             max_folds: 5,
             block_s: 2.0,
             min_reduction_pct: 2.0,
@@ -235,7 +238,7 @@ impl ScoreContext<'_> {
 
     fn score(&self, candidate: &Candidate, tick: &dyn Fn()) -> Ranked {
         let samples = &self.data.samples;
-        let mut after_sq = vec![0.0; samples.len()];
+        let (mut scored, mut after_sq) = (Vec::new(), Vec::new());
         for fold in self.folds {
             let training: Vec<usize> = {
                 let mut held = vec![false; samples.len()];
@@ -243,23 +246,25 @@ impl ScoreContext<'_> {
                 (0..samples.len()).filter(|&i| !held[i]).collect()
             };
             let (theta, _, _) = self.fit(candidate, &training);
-            if let Some(effect) = candidate.effect(&theta) {
-                let model = self.model.force_model_with(&[effect]);
-                for (&i, r) in fold.iter().zip(residuals_at(&model, self.data, fold)) {
-                    after_sq[i] = r.norm_squared();
-                }
-            }
+            let heldout = thin(fold, self.options.max_heldout_samples);
+            let residuals = match candidate.effect(&theta) {
+                Some(effect) => residuals_at(&self.model.force_model_with(&[effect]), self.data, &heldout),
+                None => heldout.iter().map(|&i| self.base_residuals[i]).collect(),
+            };
+            after_sq.extend(residuals.iter().map(|r| r.norm_squared()));
+            scored.extend(heldout);
             tick();
         }
         let all: Vec<usize> = (0..samples.len()).collect();
         let (theta, errors, rho) = self.fit(candidate, &all);
         tick();
-        let before_sq: Vec<f64> = self.base_residuals.iter().map(|r| r.norm_squared()).collect();
-        let n = samples.len().max(1) as f64;
+        let before_sq: Vec<f64> = scored.iter().map(|&i| self.base_residuals[i].norm_squared()).collect();
+        let blocks: Vec<(usize, i64)> = scored.iter().map(|&i| self.blocks[i]).collect();
+        let n = scored.len().max(1) as f64;
         let before = (before_sq.iter().sum::<f64>() / n).sqrt();
         let after = (after_sq.iter().sum::<f64>() / n).sqrt();
         let reduction_pct = if before > 0.0 { 100.0 * (1.0 - after / before) } else { 0.0 };
-        let z = blocked_improvement_z(self.blocks, &before_sq, &after_sq);
+        let z = blocked_improvement_z(&blocks, &before_sq, &after_sq);
         let inflation = (self.options.max_fit_samples.min(samples.len()) as f64
             / effective_n(self.options.max_fit_samples.min(samples.len()), rho))
         .sqrt();

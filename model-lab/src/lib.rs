@@ -16,6 +16,7 @@ pub mod features;
 pub mod fit;
 pub mod ground_contact;
 pub mod history;
+pub mod mcap_log;
 pub mod model_file;
 pub mod plots;
 pub mod regions;

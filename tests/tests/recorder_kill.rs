@@ -1,21 +1,22 @@
 //! A recorder killed without warning (SIGKILL) leaves an MCAP file whose
-//! flushed chunks read back.
+//! flushed chunks read back, and `flightstack replay` puts them back on the bus.
 
 #[allow(dead_code)] // not every test binary uses every helper
 mod common;
 
+use std::process::Stdio;
 use std::time::Duration;
 
 use common::{mcap_rates, scratch, Bus, Running};
 
 #[test]
-fn a_killed_recorder_leaves_a_readable_file() {
+fn a_killed_recorder_leaves_a_readable_file_that_replays() {
     let bus = Bus::new("reckill");
     let dir = scratch("reckill");
     let out = dir.join("killed.mcap");
     let port = common::free_udp_port().to_string();
     // The plant alone publishes vehicle telemetry at 100 Hz.
-    let _plant = Running::spawn(bus.command("sim-plant").args(["--natnet-target", &format!("127.0.0.1:{port}")]));
+    let plant = Running::spawn(bus.command("sim-plant").args(["--natnet-target", &format!("127.0.0.1:{port}")]));
     let recorder = Running::spawn(bus.command("recorder").arg("--out").arg(&out));
     std::thread::sleep(Duration::from_millis(3500));
     recorder.signal(libc::SIGKILL);
@@ -24,4 +25,21 @@ fn a_killed_recorder_leaves_a_readable_file() {
     let (count, rate) = rates["/cf1/vehicle-telemetry"];
     assert!(count >= 150, "only {count} samples survived");
     assert!((rate - 100.0).abs() < 2.0, "{rate} Hz");
+
+    // With the plant gone, the only vehicle telemetry is the replay's.
+    drop(plant);
+    let mut tail = Running::spawn(
+        bus.command("flightstack")
+            .args(["tail", "cf1/vehicle-telemetry", "--count", "10", "--json"])
+            .stdout(Stdio::piped()),
+    );
+    std::thread::sleep(Duration::from_millis(300));
+    let replay = bus.command("flightstack").arg("replay").arg(&out).args(["--speed", "4"]).output().unwrap();
+    assert!(replay.status.success(), "replay: {}", String::from_utf8_lossy(&replay.stderr));
+    let lines = tail.stdout_within(Duration::from_secs(10)).expect("tail printed its 10 samples and ended");
+    assert_eq!(lines.lines().count(), 10, "{lines}");
+    for line in lines.lines() {
+        let sample: serde_json::Value = serde_json::from_str(line).unwrap();
+        assert!(sample["battery_v"].as_f64().is_some_and(|v| v > 3.0), "{sample}");
+    }
 }

@@ -68,7 +68,11 @@ impl Bus {
 impl Drop for Bus {
     fn drop(&mut self) {
         for file in self.leftovers() {
-            let _ = std::fs::remove_file(file);
+            let _ = std::fs::remove_file(&file);
+            // iceoryx2 keeps a node's files in a directory of its own; only an empty one goes.
+            if let Some(dir) = file.parent().filter(|d| d.starts_with("/tmp/iceoryx2/nodes/")) {
+                let _ = std::fs::remove_dir(dir);
+            }
         }
     }
 }
@@ -92,6 +96,20 @@ impl Running {
     /// Spawns `command`.
     pub fn spawn(command: &mut Command) -> Self {
         Self(command.spawn().expect("spawn a process binary"))
+    }
+
+    /// Everything the process writes to its (piped) stdout until it closes
+    /// it, or `None` if that takes longer than `timeout`.
+    pub fn stdout_within(&mut self, timeout: std::time::Duration) -> Option<String> {
+        use std::io::Read;
+        let mut pipe = self.0.stdout.take().expect("stdout piped");
+        let (send, receive) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let mut text = String::new();
+            let _ = pipe.read_to_string(&mut text);
+            let _ = send.send(text);
+        });
+        receive.recv_timeout(timeout).ok()
     }
 
     /// Sends `signal` to the process.

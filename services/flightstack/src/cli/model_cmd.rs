@@ -14,13 +14,15 @@ use model_lab::diagnose::{diagnose, DiagnoseOptions};
 use model_lab::edit::add_from_diagnosis;
 use model_lab::ground_contact::drop_ground_contact;
 use model_lab::history::{load_history, plot_history, render_history_table};
+use model_lab::mcap_log::read_mcap_log;
 use model_lab::model_file::Model;
 use model_lab::report::{write_compare_report, write_diagnose_report};
 
 /// The logs and model every analysis reads.
 #[derive(Debug, Args)]
 pub struct DataArgs {
-    /// Flight logs: CSV (see the README for the schema); each log is one flight.
+    /// Flight logs: CSV (see the README for the schema) or flightstack MCAP
+    /// recordings; each log is one flight.
     #[arg(required = true, value_name = "LOG")]
     logs: Vec<PathBuf>,
     /// The model file (vehicle, floor, effects), e.g. deploy/models/crazyflie-base.toml.
@@ -124,11 +126,24 @@ fn load(data: &DataArgs) -> anyhow::Result<(Model, Vec<Flight>, Differentiated)>
     let model = Model::load(&data.model)?;
     let map = data.columns.as_deref().map(ColumnMap::load).transpose()?;
     let bar = bar(data.logs.len() as u64, "reading logs");
-    let mut flights = Vec::new();
-    for log in &data.logs {
-        flights.push(read_log(log, map.as_ref())?);
-        bar.inc(1);
-    }
+    // Two readers (this machine's cores), logs dealt out alternately, kept in order.
+    let read_every_other = |first: usize| -> anyhow::Result<Vec<(usize, Flight)>> {
+        let mut out = Vec::new();
+        for (i, log) in data.logs.iter().enumerate().skip(first).step_by(2) {
+            out.push((i, read_log(log, map.as_ref())?));
+            bar.inc(1);
+        }
+        Ok(out)
+    };
+    let (evens, odds) = std::thread::scope(|scope| {
+        let evens = scope.spawn(|| read_every_other(0));
+        let odds = read_every_other(1);
+        (evens.join().expect("a log reader panicked"), odds)
+    });
+    let mut indexed = evens?;
+    indexed.extend(odds?);
+    indexed.sort_by_key(|(i, _)| *i);
+    let flights: Vec<Flight> = indexed.into_iter().map(|(_, f)| f).collect();
     bar.finish_and_clear();
     for note in flights.iter().flat_map(|f| &f.notes) {
         eprintln!("note: {note}");
@@ -151,9 +166,7 @@ fn load(data: &DataArgs) -> anyhow::Result<(Model, Vec<Flight>, Differentiated)>
 
 fn read_log(path: &Path, map: Option<&ColumnMap>) -> anyhow::Result<Flight> {
     match path.extension().and_then(|e| e.to_str()) {
-        Some("mcap") => {
-            bail!("{}: MCAP input is not supported yet; export the flight to the CSV schema", path.display())
-        }
+        Some("mcap") => Ok(read_mcap_log(path)?),
         _ => Ok(read_csv_log(path, map)?),
     }
 }

@@ -45,8 +45,8 @@ pub enum SimCommand {
         /// The mission file flown by every flight.
         #[arg(long, value_name = "FILE")]
         mission: PathBuf,
-        /// How many flights.
-        #[arg(long, default_value_t = 1)]
+        /// How many flights (at least 1).
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
         flights: u32,
         /// Seed of flight 0's noise; flight i uses seed + i.
         #[arg(long, default_value_t = 1)]
@@ -96,7 +96,7 @@ pub fn run(command: SimCommand) -> anyhow::Result<()> {
                 "flew {} {flights} time(s) with {} (seeds {seed}..{})",
                 mission_file.display(),
                 controller.name(),
-                seed + u64::from(flights.saturating_sub(1))
+                seed.wrapping_add(u64::from(flights - 1))
             );
             written.iter().for_each(print_written);
             Ok(())

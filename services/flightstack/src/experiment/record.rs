@@ -206,7 +206,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_recorded_flight_reads_back_at_the_mocap_rate_with_nothing_of_the_plant() {
+    fn a_recorded_flight_reads_back_alike_from_csv_and_mcap_with_nothing_of_the_plant() {
         let text = "name = \"hop\"\n[[segment]]\nkind = \"idle\"\nduration_s = 1.0\n\
                     [[segment]]\nkind = \"takeoff\"\nheight_m = 0.3\nduration_s = 3.0\n";
         let mission = Mission::from_toml(text, "hop.toml").unwrap();
@@ -222,15 +222,17 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let path = log_path(&dir, 0, LogFormat::Csv);
         let written = record_flight(&recording, 0, LogFormat::Csv, &path, |_| {}).unwrap();
-        let mcap = log_path(&dir, 1, LogFormat::Mcap);
-        let in_mcap = record_flight(&recording, 1, LogFormat::Mcap, &mcap, |_| {}).unwrap();
-        let bytes = std::fs::read(&mcap).unwrap();
-        let topics: Vec<String> =
-            mcap::MessageStream::new(&bytes).unwrap().map(|m| m.unwrap().channel.topic.clone()).collect();
-        for topic in ["/cf1/pose", "/cf1/vehicle-telemetry"] {
-            assert_eq!(topics.iter().filter(|t| *t == topic).count(), in_mcap.frames, "{topic}");
-        }
+        let mcap = dir.join("same-flight.mcap");
+        let in_mcap = record_flight(&recording, 0, LogFormat::Mcap, &mcap, |_| {}).unwrap();
+        assert_eq!(in_mcap.frames, written.frames);
         let flight = model_lab::csv_log::read_csv_log(&path, None).unwrap();
+        let from_mcap = model_lab::mcap_log::read_mcap_log(&mcap).unwrap();
+        assert_eq!(from_mcap.len(), flight.len(), "{:?}", from_mcap.notes);
+        for (a, b) in flight.segments[0].samples.iter().zip(&from_mcap.segments[0].samples) {
+            assert!((a.t_s - b.t_s).abs() < 1e-6 && (a.position - b.position).norm() < 1e-5, "{a:?} {b:?}");
+            assert!(a.attitude.angle_to(&b.attitude) < 1e-6 && a.pwm == b.pwm, "{a:?} {b:?}");
+            assert!((a.vbat.unwrap() - b.vbat.unwrap()).abs() < 1e-4, "{a:?} {b:?}");
+        }
         let text = std::fs::read_to_string(&path).unwrap();
         std::fs::remove_dir_all(&dir).unwrap();
         assert_eq!(flight.segments.len(), 1, "{:?}", flight.notes);

@@ -1,0 +1,232 @@
+//! Flightstack MCAP recordings (written by the recorder process or by
+//! `flightstack sim record --format mcap`) as flights.
+//!
+//! A recording holds one JSON message per bus sample on topics
+//! `/<vehicle>/<stream>`. The lab reads two streams of one vehicle:
+//! `pose` (motion capture: time, position, attitude) gives the samples, and
+//! `vehicle-telemetry` (motor PWM commands, battery voltage) is paired with
+//! each pose as the newest telemetry stamped at or before it (the commands
+//! the vehicle was holding). A pose without tracking, or whose newest
+//! telemetry is older than [`MAX_TELEMETRY_AGE_S`], is left out and counted
+//! in the flight's notes; the rest is split into segments at gaps as CSV
+//! logs are ([`crate::csv_log`]).
+
+use std::collections::BTreeSet;
+use std::path::Path;
+
+use ipc_types::{Pose, Stream, VehicleTelemetry};
+use nalgebra::{Quaternion, Vector3};
+
+use crate::csv_log::{into_flight, unit_quaternion, LogError};
+use crate::dataset::{Flight, LogSample};
+
+/// A pose whose newest telemetry is older than this is left out, s.
+pub const MAX_TELEMETRY_AGE_S: f64 = 0.1;
+
+/// The messages of one recording the lab uses, in file order, with their indices.
+#[derive(Default)]
+struct Streams {
+    vehicles: BTreeSet<String>,
+    poses: Vec<(usize, String, Pose)>,
+    telemetry: Vec<VehicleTelemetry>,
+}
+
+/// Reads one flight from a flightstack MCAP recording of a single vehicle.
+pub fn read_mcap_log(path: &Path) -> Result<Flight, LogError> {
+    let bytes = std::fs::read(path).map_err(|source| LogError::Read { file: path.to_path_buf(), source })?;
+    let streams = read_streams(path, &bytes)?;
+    if streams.vehicles.len() > 1 {
+        let names: Vec<&str> = streams.vehicles.iter().map(String::as_str).collect();
+        let reason = format!("holds several vehicles ({}); the lab reads one vehicle per file", names.join(", "));
+        return Err(LogError::Recording { file: path.to_path_buf(), reason });
+    }
+    if streams.telemetry.is_empty() && !streams.poses.is_empty() {
+        let reason = "has poses but no vehicle-telemetry messages, so no motor commands".to_string();
+        return Err(LogError::Recording { file: path.to_path_buf(), reason });
+    }
+    let mut telemetry = streams.telemetry;
+    telemetry.sort_by_key(|t| t.header.timestamp_ns);
+    let (mut untracked, mut stale) = (0usize, 0usize);
+    let mut samples = Vec::with_capacity(streams.poses.len());
+    for (index, topic, pose) in &streams.poses {
+        let bad = |reason: String| LogError::Message {
+            file: path.to_path_buf(),
+            index: *index,
+            topic: topic.clone(),
+            reason,
+        };
+        if pose.tracking_valid == 0 {
+            untracked += 1;
+            continue;
+        }
+        let stamp = pose.header.timestamp_ns;
+        let held = telemetry.partition_point(|t| t.header.timestamp_ns <= stamp);
+        let Some(vehicle) = held.checked_sub(1).map(|i| &telemetry[i]) else {
+            stale += 1;
+            continue;
+        };
+        if (stamp - vehicle.header.timestamp_ns) as f64 * 1e-9 > MAX_TELEMETRY_AGE_S {
+            stale += 1;
+            continue;
+        }
+        if let Some(field) = non_finite(pose) {
+            return Err(bad(format!("{field} is not finite")));
+        }
+        let [w, x, y, z] = pose.orientation_wxyz;
+        let attitude =
+            unit_quaternion(Quaternion::new(w, x, y, z)).map_err(|r| bad(format!("orientation_wxyz: {r}")))?;
+        let vbat = f64::from(vehicle.battery_v);
+        samples.push(LogSample {
+            t_s: stamp as f64 * 1e-9,
+            position: Vector3::from(pose.position_m),
+            attitude,
+            pwm: vehicle.motor_pwm.map(f64::from),
+            vbat: (vbat.is_finite() && vbat > 0.0).then_some(vbat),
+        });
+    }
+    let name = path.display();
+    let mut notes = Vec::new();
+    if untracked > 0 {
+        notes.push(format!("{name}: {untracked} pose(s) without tracking were left out"));
+    }
+    if stale > 0 {
+        notes.push(format!(
+            "{name}: {stale} pose(s) with no vehicle telemetry in the {MAX_TELEMETRY_AGE_S} s before them were left out"
+        ));
+    }
+    into_flight(path, samples, notes)
+}
+
+/// The first non-finite field of `pose`, by name.
+fn non_finite(pose: &Pose) -> Option<&'static str> {
+    if pose.position_m.iter().any(|v| !v.is_finite()) {
+        Some("position_m")
+    } else if pose.orientation_wxyz.iter().any(|v| !v.is_finite()) {
+        Some("orientation_wxyz")
+    } else {
+        None
+    }
+}
+
+fn read_streams(path: &Path, bytes: &[u8]) -> Result<Streams, LogError> {
+    let unreadable = |e: mcap::McapError| LogError::Recording {
+        file: path.to_path_buf(),
+        reason: format!("not a readable MCAP recording: {e}"),
+    };
+    let mut streams = Streams::default();
+    for (index, message) in mcap::MessageStream::new(bytes).map_err(unreadable)?.enumerate() {
+        let message = message.map_err(unreadable)?;
+        let topic = &message.channel.topic;
+        let Some((vehicle, suffix)) = topic.strip_prefix('/').and_then(|t| t.rsplit_once('/')) else { continue };
+        let bad = |e: serde_json::Error| LogError::Message {
+            file: path.to_path_buf(),
+            index,
+            topic: topic.clone(),
+            reason: format!("not a {suffix} sample: {e}"),
+        };
+        if suffix == Stream::Pose.suffix() {
+            streams.poses.push((index, topic.clone(), serde_json::from_slice(&message.data).map_err(bad)?));
+        } else if suffix == Stream::VehicleTelemetry.suffix() {
+            streams.telemetry.push(serde_json::from_slice(&message.data).map_err(bad)?);
+        } else {
+            continue;
+        }
+        streams.vehicles.insert(vehicle.to_string());
+    }
+    Ok(streams)
+}
+
+#[cfg(test)]
+mod tests {
+    use std::collections::BTreeMap;
+
+    use ipc_types::SampleHeader;
+
+    use super::*;
+    use crate::test_files::TestDir;
+
+    /// Writes `messages` (topic, JSON) into an MCAP file at `path`.
+    fn write_mcap(path: &Path, messages: &[(&str, Vec<u8>)]) {
+        let mut writer =
+            mcap::WriteOptions::new().compression(None).profile("").create(std::io::Cursor::new(Vec::new())).unwrap();
+        let schema = writer.add_schema("test", "jsonschema", b"{}").unwrap();
+        let mut channels = BTreeMap::new();
+        for (i, (topic, data)) in messages.iter().enumerate() {
+            let channel = *channels
+                .entry(*topic)
+                .or_insert_with(|| writer.add_channel(schema, topic, "json", &BTreeMap::new()).unwrap());
+            let header =
+                mcap::records::MessageHeader { channel_id: channel, sequence: i as u32, log_time: 0, publish_time: 0 };
+            writer.write_to_known_channel(&header, data).unwrap();
+        }
+        writer.finish().unwrap();
+        std::fs::write(path, writer.into_inner().into_inner()).unwrap();
+    }
+
+    fn pose(ms: u64, z: f64, tracked: bool) -> Vec<u8> {
+        let pose =
+            Pose::new(SampleHeader::new(ms * 1_000_000, ms), [0.0, 0.0, z], [2.0, 0.0, 0.0, 0.0], 1, tracked, 0.005);
+        serde_json::to_vec(&pose).unwrap()
+    }
+
+    fn telemetry(ms: u64, pwm: u16) -> Vec<u8> {
+        let t = VehicleTelemetry {
+            header: SampleHeader::new(ms * 1_000_000, ms),
+            battery_v: 3.9,
+            motor_pwm: [pwm; 4],
+            ..Default::default()
+        };
+        serde_json::to_vec(&t).unwrap()
+    }
+
+    #[test]
+    fn poses_pair_with_the_telemetry_held_at_their_time() {
+        let dir = TestDir::new("mcap-read");
+        let path = dir.path("rec.mcap");
+        let messages = [
+            ("/cf1/pose", pose(0, 0.10, true)),
+            ("/cf1/vehicle-telemetry", telemetry(5, 40000)),
+            ("/cf1/pose", pose(10, 0.11, true)),
+            ("/cf1/pose/foxglove", b"{}".to_vec()),
+            ("/cf1/pose", pose(20, 0.12, false)),
+            ("/cf1/vehicle-telemetry", telemetry(25, 41000)),
+            ("/cf1/pose", pose(30, 0.13, true)),
+            ("/cf1/pose", pose(200, 0.14, true)),
+        ];
+        write_mcap(&path, &messages);
+        let flight = read_mcap_log(&path).unwrap();
+        let samples: Vec<_> = flight.segments.iter().flat_map(|s| &s.samples).collect();
+        assert_eq!(samples.len(), 2, "{flight:?}");
+        assert_eq!((samples[0].t_s, samples[0].pwm[0], samples[0].vbat), (0.01, 40000.0, Some(3.9f32 as f64)));
+        assert_eq!((samples[1].position.z, samples[1].pwm[3]), (0.13, 41000.0));
+        assert_eq!(samples[1].attitude.quaternion().w, 1.0, "normalized");
+        assert!(flight.notes.iter().any(|n| n.contains("1 pose(s) without tracking")), "{:?}", flight.notes);
+        assert!(flight.notes.iter().any(|n| n.contains("2 pose(s) with no vehicle telemetry")), "{:?}", flight.notes);
+    }
+
+    #[test]
+    fn bad_recordings_name_the_file_and_message() {
+        let dir = TestDir::new("mcap-bad");
+        let read = |name: &str, messages: &[(&str, Vec<u8>)]| {
+            let path = dir.path(name);
+            write_mcap(&path, messages);
+            read_mcap_log(&path).unwrap_err().to_string()
+        };
+        let err = read("two.mcap", &[("/cf1/pose", pose(0, 0.1, true)), ("/cf2/pose", pose(0, 0.1, true))]);
+        assert!(err.contains("two.mcap: holds several vehicles (cf1, cf2)"), "{err}");
+        let err =
+            read("bad.mcap", &[("/cf1/vehicle-telemetry", telemetry(0, 1)), ("/cf1/pose", b"{\"x\": 1}".to_vec())]);
+        assert!(err.contains("bad.mcap: message 1 on `/cf1/pose`: not a pose sample"), "{err}");
+        let zero = Pose::new(SampleHeader::new(1, 0), [0.0; 3], [0.0; 4], 1, true, 0.0);
+        let err = read(
+            "zero.mcap",
+            &[("/cf1/vehicle-telemetry", telemetry(0, 1)), ("/cf1/pose", serde_json::to_vec(&zero).unwrap())],
+        );
+        assert!(err.contains("message 1 on `/cf1/pose`: orientation_wxyz: the quaternion"), "{err}");
+        let err = read("no-telemetry.mcap", &[("/cf1/pose", pose(0, 0.1, true))]);
+        assert!(err.contains("no vehicle-telemetry messages"), "{err}");
+        std::fs::write(dir.path("text.mcap"), "not mcap").unwrap();
+        let err = read_mcap_log(&dir.path("text.mcap")).unwrap_err().to_string();
+        assert!(err.contains("text.mcap: not a readable MCAP recording"), "{err}");
+    }
+}
