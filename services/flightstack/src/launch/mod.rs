@@ -129,7 +129,7 @@ pub fn run(options: &LaunchOptions) -> anyhow::Result<bool> {
         for monitor in &mut monitors {
             monitor.poll()?;
         }
-        if tick.index % 50 == 0 {
+        if tick.index.is_multiple_of(50) {
             if let Some(p) = launched.iter_mut().find_map(|p| p.poll().map(|_| p.label.clone())) {
                 early_exit = Some(p);
                 break;
