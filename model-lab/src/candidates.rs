@@ -169,13 +169,18 @@ pub fn library(data: &DataTraits, present: &[&str]) -> Vec<Candidate> {
     all
 }
 
+/// An effect's display name: `effect/form`, or `effect` for one-form effects.
+pub fn effect_name(effect: &str, form: Option<&str>) -> String {
+    match form {
+        Some(form) => format!("{effect}/{form}"),
+        None => effect.to_string(),
+    }
+}
+
 impl Candidate {
     /// The candidate's name, `effect/form` or `effect`.
     pub fn name(&self) -> String {
-        match self.form {
-            Some(form) => format!("{}/{form}", self.effect),
-            None => self.effect.to_string(),
-        }
+        effect_name(self.effect, self.form)
     }
 
     /// Starting values.

@@ -7,7 +7,7 @@ use nalgebra::Vector3;
 use serde::Serialize;
 use serde_json::{Map, Value};
 
-use crate::candidates::{library, Candidate, DataTraits};
+use crate::candidates::{effect_name, library, Candidate, DataTraits};
 use crate::derivatives::Differentiated;
 use crate::evaluate::{residuals_at, thin};
 use crate::fit::least_squares;
@@ -83,6 +83,20 @@ pub struct Ranked {
     pub significance_z: f64,
     /// Whether it reduces held-out error beyond noise.
     pub significant: bool,
+}
+
+impl Ranked {
+    /// `effect/form` or `effect`.
+    pub fn name(&self) -> String {
+        effect_name(self.effect, self.form)
+    }
+}
+
+impl Skipped {
+    /// `effect/form` or `effect`.
+    pub fn name(&self) -> String {
+        effect_name(self.effect, self.form)
+    }
 }
 
 /// A candidate the data cannot inform.
@@ -360,7 +374,7 @@ fn equivalent_to_best(ranking: &[Ranked]) -> Vec<String> {
         .iter()
         .filter(|r| r.significant && r.effect != best.effect)
         .filter(|r| r.heldout_rmse_after <= best.heldout_rmse_after * (1.0 + EQUIVALENT_RMSE_FRACTION))
-        .map(|r| r.form.map_or(r.effect.to_string(), |f| format!("{}/{f}", r.effect)))
+        .map(Ranked::name)
         .collect()
 }
 
@@ -375,7 +389,7 @@ fn verdict(ranking: &[Ranked], regions: &[Region], before: f64, floor: f64) -> (
     match ranking.iter().find(|r| r.significant) {
         Some(best) => {
             let explained = (before.powi(2) - best.heldout_rmse_after.powi(2)) / excess;
-            let name = best.form.map_or(best.effect.to_string(), |f| format!("{}/{f}", best.effect));
+            let name = best.name();
             if explained >= MIN_EXPLAINED_SHARE {
                 (
                     Verdict::MissingEffect,
@@ -417,17 +431,5 @@ fn verdict(ranking: &[Ranked], regions: &[Region], before: f64, floor: f64) -> (
 }
 
 fn where_(regions: &[Region]) -> String {
-    match regions.first() {
-        Some(r) => format!(
-            "; it is largest where {} is {:.3} to {:.3} {} ({} residual {:+.4} N, {:+.1} % of weight)",
-            r.feature.name(),
-            r.from,
-            r.to,
-            r.unit,
-            r.component.name(),
-            r.mean_residual_n,
-            r.mean_residual_pct_weight
-        ),
-        None => String::new(),
-    }
+    regions.first().map(|r| format!("; it is largest where {}", r.describe())).unwrap_or_default()
 }

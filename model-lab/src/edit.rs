@@ -191,7 +191,7 @@ pub fn add_from_diagnosis(
             .iter()
             .map(|c| c.form.as_ref().map_or_else(|| c.effect.clone(), |f| format!("{}/{f}", c.effect)))
             .collect();
-        let wanted = form.map_or_else(|| effect.to_string(), |f| format!("{effect}/{f}"));
+        let wanted = crate::candidates::effect_name(effect, form);
         EditError::Diagnosis {
             file: diagnosis_path.to_path_buf(),
             reason: format!("no ranked candidate {wanted} (ranked: {})", ranked.join(", ")),

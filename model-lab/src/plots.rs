@@ -34,6 +34,33 @@ fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
+type Chart<'a, 'b> = ChartContext<
+    'a,
+    BitMapBackend<'b>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// A white chart over `x` and `y` with a caption and axis labels.
+fn chart<'a, 'b: 'a>(
+    root: &'a DrawingArea<BitMapBackend<'b>, plotters::coord::Shift>,
+    file: &Path,
+    title: &str,
+    labels: (&str, &str),
+    (x, y): ((f64, f64), (f64, f64)),
+) -> Result<Chart<'a, 'b>, PlotError> {
+    let e = err(file);
+    root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
+    let mut chart = ChartBuilder::on(root)
+        .caption(title, ("sans-serif", 20))
+        .margin(10)
+        .x_label_area_size(36)
+        .y_label_area_size(70)
+        .build_cartesian_2d(x.0..x.1, y.0..y.1)
+        .map_err(|x| e(x.to_string()))?;
+    chart.configure_mesh().x_desc(labels.0).y_desc(labels.1).draw().map_err(|x| e(x.to_string()))?;
+    Ok(chart)
+}
+
 /// Lines of (x, y) points, one per label, thinned to at most 4000 points each.
 pub fn lines(
     file: &Path,
@@ -44,17 +71,9 @@ pub fn lines(
 ) -> Result<(), PlotError> {
     let e = err(file);
     let root = BitMapBackend::new(file, SIZE).into_drawing_area();
-    root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
-    let (x0, x1) = range(series.iter().flat_map(|(_, p)| p.iter().map(|q| q.0)));
-    let (y0, y1) = range(series.iter().flat_map(|(_, p)| p.iter().map(|q| q.1)));
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 20))
-        .margin(10)
-        .x_label_area_size(36)
-        .y_label_area_size(70)
-        .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(|x| e(x.to_string()))?;
-    chart.configure_mesh().x_desc(x_label).y_desc(y_label).draw().map_err(|x| e(x.to_string()))?;
+    let x = range(series.iter().flat_map(|(_, p)| p.iter().map(|q| q.0)));
+    let y = range(series.iter().flat_map(|(_, p)| p.iter().map(|q| q.1)));
+    let mut chart = chart(&root, file, title, (x_label, y_label), (x, y))?;
     for (i, (label, points)) in series.iter().enumerate() {
         let colour = PALETTE[i % PALETTE.len()];
         let stride = (points.len() / 4000).max(1);
@@ -77,17 +96,8 @@ pub fn lines(
 pub fn scatter(file: &Path, title: &str, x_label: &str, points: &[(f64, f64)]) -> Result<(), PlotError> {
     let e = err(file);
     let root = BitMapBackend::new(file, SIZE).into_drawing_area();
-    root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
-    let (x0, x1) = range(points.iter().map(|p| p.0));
-    let (y0, y1) = range(points.iter().map(|p| p.1));
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 20))
-        .margin(10)
-        .x_label_area_size(36)
-        .y_label_area_size(70)
-        .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(|x| e(x.to_string()))?;
-    chart.configure_mesh().x_desc(x_label).y_desc("residual (N)").draw().map_err(|x| e(x.to_string()))?;
+    let ranges = (range(points.iter().map(|p| p.0)), range(points.iter().map(|p| p.1)));
+    let mut chart = chart(&root, file, title, (x_label, "residual (N)"), ranges)?;
     let stride = (points.len() / 5000).max(1);
     chart
         .draw_series(points.iter().step_by(stride).map(|&(x, y)| Circle::new((x, y), 1, BLUE.mix(0.5).filled())))

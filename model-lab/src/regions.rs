@@ -104,6 +104,22 @@ pub struct Region {
     pub share: f64,
 }
 
+impl Region {
+    /// One line: `height is 0.020 to 0.055 m (vertical residual +0.0211 N, +5.6 % of weight)`.
+    pub fn describe(&self) -> String {
+        format!(
+            "{} is {:.3} to {:.3} {} ({} residual {:+.4} N, {:+.1} % of weight)",
+            self.feature.name(),
+            self.from,
+            self.to,
+            self.unit,
+            self.component.name(),
+            self.mean_residual_n,
+            self.mean_residual_pct_weight
+        )
+    }
+}
+
 /// Bins every feature against both components and returns the binned
 /// features (for plots) and the significant regions, largest share first.
 pub fn find_regions(

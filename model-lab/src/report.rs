@@ -132,7 +132,7 @@ pub fn write_diagnose_report(dir: &Path, diagnosis: &Diagnosis) -> Result<PathBu
     }
     body.push_str("</table>\n<h2>Which effect is missing</h2><table><tr><th>candidate</th><th>parameters</th><th>held-out RMSE before (N)</th><th>after (N)</th><th>reduction %</th><th>z</th><th>significant</th></tr>\n");
     for c in &diagnosis.ranking {
-        let name = c.form.map_or(c.effect.to_string(), |f| format!("{}/{f}", c.effect));
+        let name = c.name();
         let _ = writeln!(
             body,
             "<tr><td>{name}</td><td>{}</td><td>{:.4}</td><td>{:.4}</td><td>{:.1}</td><td>{:.1}</td><td>{}</td></tr>",
@@ -146,7 +146,7 @@ pub fn write_diagnose_report(dir: &Path, diagnosis: &Diagnosis) -> Result<PathBu
     }
     body.push_str("</table>\n<ul>\n");
     for s in &diagnosis.skipped {
-        let name = s.form.map_or(s.effect.to_string(), |f| format!("{}/{f}", s.effect));
+        let name = s.name();
         let _ = writeln!(body, "<li>skipped {name}: {}</li>", s.reason);
     }
     body.push_str("</ul>\n<h2>Binned residual with 95 % bands</h2>\n");

@@ -246,25 +246,14 @@ fn run_diagnose(data: &DataArgs) -> anyhow::Result<()> {
     println!("{}", diagnosis.explanation);
     println!("\nwhere it fails (largest share first):");
     for r in diagnosis.regions.iter().take(8) {
-        println!(
-            "  {:<16} {:>9.3} to {:>9.3} {:<4} {:<14} mean {:+.4} N ({:+.2} % of weight), |t| >= {:.1}, share {:.3}",
-            r.feature.name(),
-            r.from,
-            r.to,
-            r.unit,
-            r.component.name(),
-            r.mean_residual_n,
-            r.mean_residual_pct_weight,
-            r.significance_t,
-            r.share
-        );
+        println!("  {}, |t| >= {:.1}, share {:.3}", r.describe(), r.significance_t, r.share);
     }
     println!(
         "\ncandidates (held-out force RMSE {:.4} N, noise floor {:.4} N):",
         diagnosis.heldout_rmse_before, diagnosis.noise_floor_rmse_n
     );
     for c in &diagnosis.ranking {
-        let name = c.form.map_or(c.effect.to_string(), |f| format!("{}/{f}", c.effect));
+        let name = c.name();
         println!(
             "  {name:<30} after {:.4} N  {:>+6.1} %  z {:>5.1}  {}  {}",
             c.heldout_rmse_after,
@@ -275,7 +264,7 @@ fn run_diagnose(data: &DataArgs) -> anyhow::Result<()> {
         );
     }
     for s in &diagnosis.skipped {
-        let name = s.form.map_or(s.effect.to_string(), |f| format!("{}/{f}", s.effect));
+        let name = s.name();
         println!("  {name:<30} skipped: {}", s.reason);
     }
     if let Some(file) = &data.json {
