@@ -18,6 +18,10 @@ pub struct Param {
     pub initial: f64,
     /// Search box and scale.
     pub bound: Bound,
+    /// Whether reaching the box's lower, upper edge means the fit wanted more
+    /// than a plausible effect gives (an edge that means "no effect", such as
+    /// a drag coefficient of 0, is not such a limit).
+    pub implausible_edges: [bool; 2],
 }
 
 /// A candidate effect and form.
@@ -64,11 +68,16 @@ const fn bound(min: f64, max: f64, scale: f64) -> Bound {
 }
 
 fn param(key: &'static str, initial: f64, bound: Bound) -> Param {
-    Param { key, index: None, initial, bound }
+    Param { key, index: None, initial, bound, implausible_edges: [true, true] }
+}
+
+/// A parameter whose lower (`[false, true]`) or upper edge means "no effect".
+fn param_with(key: &'static str, initial: f64, bound: Bound, implausible_edges: [bool; 2]) -> Param {
+    Param { implausible_edges, ..param(key, initial, bound) }
 }
 
 fn per_axis(key: &'static str, initial: f64, b: Bound) -> Vec<Param> {
-    (0..3).map(|i| Param { key, index: Some(i), initial, bound: b }).collect()
+    (0..3).map(|i| Param { index: Some(i), ..param_with(key, initial, b, [false, true]) }).collect()
 }
 
 /// Every candidate of the library, for `data`, skipping effect ids in `present`.
@@ -118,7 +127,7 @@ pub fn library(data: &DataTraits, present: &[&str]) -> Vec<Candidate> {
                     ceiling_start,
                     bound(data.floor_z_m + data.max_height_m, ceiling_start + 5.0, 0.3),
                 ),
-                param("coefficient", 0.0625, bound(1e-4, 0.249, 0.05)),
+                param_with("coefficient", 0.0625, bound(1e-4, 0.249, 0.05), [false, true]),
             ],
             fixed: vec![],
             skipped: None,
@@ -139,7 +148,7 @@ pub fn library(data: &DataTraits, present: &[&str]) -> Vec<Candidate> {
         Candidate {
             effect: "motor-lag",
             form: None,
-            params: vec![param("time_constant_s", 0.02, bound(1e-3, 0.5, 0.02))],
+            params: vec![param_with("time_constant_s", 0.02, bound(1e-3, 0.5, 0.02), [false, true])],
             fixed: vec![],
             skipped: None,
         },
@@ -191,6 +200,20 @@ impl Candidate {
     /// Bounds.
     pub fn bounds(&self) -> Vec<Bound> {
         self.params.iter().map(|p| p.bound).collect()
+    }
+
+    /// The parameters of `values` that sit on an implausible edge of their box, by key.
+    pub fn at_implausible_edge(&self, values: &[f64]) -> Vec<String> {
+        self.params
+            .iter()
+            .zip(values)
+            .filter(|(p, v)| {
+                let tolerance = 1e-6 * p.bound.scale;
+                (p.implausible_edges[0] && **v <= p.bound.min + tolerance)
+                    || (p.implausible_edges[1] && **v >= p.bound.max - tolerance)
+            })
+            .map(|(p, _)| p.index.map_or(p.key.to_string(), |i| format!("{}[{i}]", p.key)))
+            .collect()
     }
 
     /// The parameters as the effect's TOML keys: numbers, or arrays for per-axis keys.

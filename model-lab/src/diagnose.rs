@@ -81,7 +81,10 @@ pub struct Ranked {
     pub score_pct: f64,
     /// z of the held-out improvement over blocks of time.
     pub significance_z: f64,
-    /// Whether it reduces held-out error beyond noise.
+    /// Parameters that ended on an implausible edge of their search box: the
+    /// fit wanted more than a plausible effect of this kind gives.
+    pub at_limit: Vec<String>,
+    /// Whether it reduces held-out error beyond noise with plausible parameters.
     pub significant: bool,
 }
 
@@ -284,7 +287,9 @@ impl ScoreContext<'_> {
         .sqrt();
         let uncertainty: Vec<f64> =
             errors.map(|e| e.iter().map(|v| v * inflation).collect()).unwrap_or_else(|| vec![f64::NAN; theta.len()]);
-        let significant = reduction_pct >= self.options.min_reduction_pct && z >= self.options.min_z;
+        let at_limit = candidate.at_implausible_edge(&theta);
+        let significant =
+            reduction_pct >= self.options.min_reduction_pct && z >= self.options.min_z && at_limit.is_empty();
         Ranked {
             effect: candidate.effect,
             form: candidate.form,
@@ -295,6 +300,7 @@ impl ScoreContext<'_> {
             reduction_pct,
             score_pct: reduction_pct - self.options.penalty_per_param_pct * theta.len() as f64,
             significance_z: z,
+            at_limit,
             significant,
         }
     }
@@ -380,7 +386,7 @@ fn equivalent_to_best(ranking: &[Ranked]) -> Vec<String> {
 
 /// Share of the error above the noise floor a winning candidate must remove
 /// for the verdict to name it (below it, most of the structure is unexplained).
-const MIN_EXPLAINED_SHARE: f64 = 0.25;
+const MIN_EXPLAINED_SHARE: f64 = 0.5;
 /// A residual RMSE within this factor of the noise floor counts as noise.
 const NOISE_CONSISTENT_FACTOR: f64 = 1.3;
 
@@ -421,12 +427,26 @@ fn verdict(ranking: &[Ranked], regions: &[Region], before: f64, floor: f64) -> (
         None => (
             Verdict::Unexplained,
             format!(
-                "no candidate reduces the held-out error beyond noise, yet the residual ({before:.4} N RMS) is {:.1} times the \
-                 noise floor{}.",
+                "no candidate reduces the held-out error beyond noise with plausible parameters{}, yet the residual \
+                 ({before:.4} N RMS) is {:.1} times the noise floor{}.",
+                implausible_note(ranking),
                 before / floor,
                 where_(regions)
             ),
         ),
+    }
+}
+
+/// Names the best candidate that only fits with parameters at their limits.
+fn implausible_note(ranking: &[Ranked]) -> String {
+    match ranking.iter().find(|r| !r.at_limit.is_empty() && r.reduction_pct > 0.0) {
+        Some(r) => format!(
+            " ({} would cut it {:.0} %, but only with {} at the edge of the plausible range)",
+            r.name(),
+            r.reduction_pct,
+            r.at_limit.join(", ")
+        ),
+        None => String::new(),
     }
 }
 

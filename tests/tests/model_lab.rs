@@ -150,3 +150,37 @@ fn two_hidden_effects_are_found_in_two_rounds() {
     let rmse = |d: &Value| d["heldout_rmse_before"].as_f64().unwrap();
     assert!(rmse(&third) < rmse(&second) && rmse(&second) < rmse(&first));
 }
+
+/// Rewrites a log's motor commands with a slow gain wave (+-6 % over 7 s):
+/// a disturbance none of the library's effects can produce.
+fn with_thrust_wave(log: &str) {
+    let text = std::fs::read_to_string(log).unwrap();
+    let mut header_seen = false;
+    let rewritten: Vec<String> = text
+        .lines()
+        .map(|line| {
+            if line.starts_with('#') || !header_seen {
+                header_seen |= !line.starts_with('#');
+                return line.to_string();
+            }
+            let mut fields: Vec<String> = line.split(',').map(str::to_string).collect();
+            let t: f64 = fields[0].parse().unwrap();
+            let gain = 1.0 + 0.06 * (2.0 * std::f64::consts::PI * t / 7.0).sin();
+            for field in &mut fields[8..12] {
+                let pwm: f64 = field.parse().unwrap();
+                *field = format!("{:.1}", (pwm * gain).min(65535.0));
+            }
+            fields.join(",")
+        })
+        .collect();
+    std::fs::write(log, rewritten.join("\n") + "\n").unwrap();
+}
+
+#[test]
+fn structure_no_effect_explains_is_unexplained_not_a_false_effect() {
+    let lab = Lab::record("unexplained", "truth-none.toml");
+    lab.logs.iter().for_each(|log| with_thrust_wave(log));
+    let (diagnosis, _) = lab.diagnose(1);
+    assert_eq!(diagnosis["verdict"], "unexplained", "{}", diagnosis["explanation"]);
+    assert!(!diagnosis["regions"].as_array().unwrap().is_empty(), "it says where");
+}

@@ -1,5 +1,6 @@
 //! The NatNet data socket: unicast or multicast UDP, and the filter that
-//! keeps only the configured server's datagrams.
+//! keeps only the configured server's datagrams. Plain `std` blocking I/O
+//! with a receive timeout: one socket read by one loop needs no async runtime.
 
 use std::net::{IpAddr, Ipv4Addr, SocketAddr, UdpSocket};
 use std::time::Duration;

@@ -117,8 +117,9 @@ fn main() -> anyhow::Result<()> {
         if let Some(since) = last_setpoint_ns {
             sim.set_command(watchdog(command, now_ns - since, &mut stopped));
         }
-        // Catch up on deadlines the loop missed: simulated time follows the clock.
-        while steps <= tick.index {
+        // Simulated time is the time since the start (tick n ends step n): the
+        // steps of deadlines the loop missed are caught up here.
+        while steps < tick.index {
             if let Some(frame) = sim.step() {
                 let timing = FrameTiming {
                     timestamp_s: frame.capture_time_s,

@@ -1,0 +1,57 @@
+//! The waypointer process starts its mission at the first tracked pose and
+//! obeys land-now and emergency-stop events.
+
+#[allow(dead_code)] // not every test binary uses every helper
+mod common;
+
+use std::time::{Duration, Instant};
+
+use common::{repo, Bus, Running};
+use ipc_types::{
+    node_with_prefix, open_publisher, open_subscriber, FlightEvent, FlightEventKind, FlightPhase, Pose,
+    PositionCommand, SampleHeader,
+};
+
+/// Waits up to 5 s for a command that `accept`s.
+fn wait_for(
+    commands: &ipc_types::StreamSubscriber<PositionCommand>,
+    accept: impl Fn(&PositionCommand) -> bool,
+) -> PositionCommand {
+    let deadline = Instant::now() + Duration::from_secs(5);
+    while Instant::now() < deadline {
+        if let Some(command) = commands.latest().unwrap().filter(|c| accept(c)) {
+            return command;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    panic!("no such position command within 5 s");
+}
+
+#[test]
+fn the_waypointer_lands_now_and_stops_on_events() {
+    let bus = Bus::new("wpevents");
+    let mission = repo().join("deploy/missions/box.toml");
+    let _waypointer = Running::spawn(bus.command("waypointer").arg("--mission").arg(&mission));
+    let node = node_with_prefix("waypointer-test", Some(&bus.prefix)).unwrap();
+    let poses = open_publisher::<Pose>(&node, "cf1").unwrap();
+    let events = open_publisher::<FlightEvent>(&node, "cf1").unwrap();
+    let commands = open_subscriber::<PositionCommand>(&node, "cf1").unwrap();
+
+    // No command before the first tracked pose; then the mission from there.
+    std::thread::sleep(Duration::from_millis(300));
+    assert!(commands.latest().unwrap().is_none());
+    let start = [0.5, -0.5, 0.02];
+    poses.publish(Pose::new(SampleHeader::now(0), start, [1.0, 0.0, 0.0, 0.0], 1, true, 0.0)).unwrap();
+    let first = wait_for(&commands, |_| true);
+    assert!(first.phase().is_ok());
+
+    std::thread::sleep(Duration::from_millis(500));
+    events.publish(FlightEvent::new(SampleHeader::now(0), FlightEventKind::LandNow, std::process::id())).unwrap();
+    let landing = wait_for(&commands, |c| c.segment_id == waypointer::LAND_NOW_SEGMENT_ID);
+    assert_eq!(landing.phase(), Ok(FlightPhase::Landing));
+    assert!((landing.position_m[2] - start[2]).abs() < 1e-9, "lands on the start height: {landing:?}");
+
+    events.publish(FlightEvent::new(SampleHeader::now(1), FlightEventKind::EmergencyStop, std::process::id())).unwrap();
+    let stopped = wait_for(&commands, |c| c.segment_id == waypointer::EMERGENCY_STOP_SEGMENT_ID);
+    assert_eq!(stopped.phase(), Ok(FlightPhase::Idle));
+}
