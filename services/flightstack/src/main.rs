@@ -11,6 +11,13 @@ mod tail;
 use clap::Parser;
 
 fn main() -> std::process::ExitCode {
+    // Like any Unix filter: `flightstack ... | head` ends quietly when the
+    // reader closes the pipe, instead of panicking on the next write.
+    // SAFETY: restoring a signal's default disposition at start-up, before
+    // any thread exists, has no preconditions.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     tracing_subscriber::fmt()
         .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()))
         .with_writer(std::io::stderr)
