@@ -129,29 +129,43 @@ pub fn find_regions(
     weight_n: f64,
 ) -> (Vec<BinnedFeature>, Vec<Region>) {
     let total_energy: f64 = residuals.iter().map(|r| r.norm_squared()).sum::<f64>().max(1e-300);
+    let context = (samples, residuals, floor_z_m, weight_n, total_energy);
+    // One thread per component (this machine has two cores).
+    let ((mut binned, mut regions), along) = std::thread::scope(|scope| {
+        let along = scope.spawn(move || component_regions(Component::AlongVelocity, context));
+        (component_regions(Component::Vertical, context), along.join().expect("a region thread panicked"))
+    });
+    binned.extend(along.0);
+    regions.extend(along.1);
+    regions.sort_by(|a, b| b.share.total_cmp(&a.share));
+    (binned, regions)
+}
+
+type RegionContext<'a> = (&'a [KinematicSample], &'a [Vector3<f64>], f64, f64, f64);
+
+/// The binned features and regions of one residual component.
+fn component_regions(component: Component, context: RegionContext) -> (Vec<BinnedFeature>, Vec<Region>) {
+    let (samples, residuals, floor_z_m, weight_n, total_energy) = context;
     let mut binned = Vec::new();
     let mut regions = Vec::new();
-    for component in [Component::Vertical, Component::AlongVelocity] {
-        let series: Vec<Option<f64>> = samples.iter().zip(residuals).map(|(s, r)| component.of(r, s)).collect();
-        let present: Vec<f64> = series.iter().flatten().copied().collect();
-        let rho = autocorrelation(&present, 1);
-        for feature in ALL_FEATURES {
-            let mut pairs: Vec<(f64, f64)> = samples
-                .iter()
-                .zip(&series)
-                .filter_map(|(s, r)| Some((feature.value(s, floor_z_m)?, (*r)?)))
-                .filter(|(x, r)| x.is_finite() && r.is_finite())
-                .collect();
-            if pairs.len() < MIN_BIN_SAMPLES * 2 {
-                continue;
-            }
-            pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
-            let bins = quantile_bins(&pairs, rho);
-            regions.extend(merge_significant(feature, component, &bins, &pairs, total_energy, weight_n));
-            binned.push(BinnedFeature { feature, component, bins });
+    let series: Vec<Option<f64>> = samples.iter().zip(residuals).map(|(s, r)| component.of(r, s)).collect();
+    let present: Vec<f64> = series.iter().flatten().copied().collect();
+    let rho = autocorrelation(&present, 1);
+    for feature in ALL_FEATURES {
+        let mut pairs: Vec<(f64, f64)> = samples
+            .iter()
+            .zip(&series)
+            .filter_map(|(s, r)| Some((feature.value(s, floor_z_m)?, (*r)?)))
+            .filter(|(x, r)| x.is_finite() && r.is_finite())
+            .collect();
+        if pairs.len() < MIN_BIN_SAMPLES * 2 {
+            continue;
         }
+        pairs.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+        let bins = quantile_bins(&pairs, rho);
+        regions.extend(merge_significant(feature, component, &bins, &pairs, total_energy, weight_n));
+        binned.push(BinnedFeature { feature, component, bins });
     }
-    regions.sort_by(|a, b| b.share.total_cmp(&a.share));
     (binned, regions)
 }
 
