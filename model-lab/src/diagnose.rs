@@ -387,6 +387,8 @@ fn equivalent_to_best(ranking: &[Ranked]) -> Vec<String> {
 /// Share of the error above the noise floor a winning candidate must remove
 /// for the verdict to name it (below it, most of the structure is unexplained).
 const MIN_EXPLAINED_SHARE: f64 = 0.5;
+/// A region carrying this share of the residual energy is structure, not noise.
+const MIN_REGION_SHARE: f64 = 0.03;
 /// A residual RMSE within this factor of the noise floor counts as noise.
 const NOISE_CONSISTENT_FACTOR: f64 = 1.3;
 
@@ -417,13 +419,17 @@ fn verdict(ranking: &[Ranked], regions: &[Region], before: f64, floor: f64) -> (
                 )
             }
         }
-        None if before <= NOISE_CONSISTENT_FACTOR * floor || regions.is_empty() => (
+        None if (before <= NOISE_CONSISTENT_FACTOR * floor && !regions.iter().any(|r| r.share >= MIN_REGION_SHARE))
+            || regions.is_empty() =>
+        {
+            (
             Verdict::Adequate,
             format!(
-                "no candidate reduces the held-out error beyond noise, and the residual ({before:.4} N RMS) is consistent with \
-                 the measurement noise floor ({floor:.4} N)."
-            ),
-        ),
+                    "no candidate reduces the held-out error beyond noise, and the residual ({before:.4} N RMS) is consistent \
+                     with the measurement noise floor ({floor:.4} N)."
+                ),
+            )
+        }
         None => (
             Verdict::Unexplained,
             format!(
@@ -439,14 +445,21 @@ fn verdict(ranking: &[Ranked], regions: &[Region], before: f64, floor: f64) -> (
 
 /// Names the best candidate that only fits with parameters at their limits.
 fn implausible_note(ranking: &[Ranked]) -> String {
-    match ranking.iter().find(|r| !r.at_limit.is_empty() && r.reduction_pct > 0.0) {
-        Some(r) => format!(
+    match ranking.first() {
+        Some(r) if !r.at_limit.is_empty() && r.reduction_pct > 0.0 => format!(
             " ({} would cut it {:.0} %, but only with {} at the edge of the plausible range)",
             r.name(),
             r.reduction_pct,
             r.at_limit.join(", ")
         ),
-        None => String::new(),
+        Some(r) if r.reduction_pct > 0.5 => format!(
+            " (the best, {}, cuts it {:.1} % with {}, z = {:.1}: too little to be sure)",
+            r.name(),
+            r.reduction_pct,
+            serde_json::Value::Object(r.params.clone()),
+            r.significance_z
+        ),
+        _ => String::new(),
     }
 }
 

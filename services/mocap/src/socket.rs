@@ -41,4 +41,17 @@ mod tests {
         assert!(from_server(from, server));
         assert!(!from_server("127.0.0.2:1511".parse().unwrap(), server));
     }
+
+    #[test]
+    fn a_multicast_group_is_joined() {
+        let group = Ipv4Addr::new(239, 255, 42, 99);
+        let socket = open("0.0.0.0:0".parse().unwrap(), Some(group), Ipv4Addr::UNSPECIFIED).unwrap();
+        let port = socket.local_addr().unwrap().port();
+        let sender = UdpSocket::bind("0.0.0.0:0").unwrap();
+        sender.set_multicast_loop_v4(true).unwrap();
+        sender.send_to(b"frame", (group, port)).unwrap();
+        let mut buf = [0u8; 16];
+        let (n, _) = socket.recv_from(&mut buf).expect("the datagram sent to the group");
+        assert_eq!(&buf[..n], b"frame");
+    }
 }
