@@ -208,8 +208,12 @@ impl PositionController {
     fn update_ground_state(&mut self, phase: FlightPhase, height: f64, height_cmd: f64, vertical_speed: f64) {
         let touchdown = self.config.touchdown;
         let grounded_phase = matches!(phase, FlightPhase::Idle | FlightPhase::OnGround);
-        let landed =
-            phase == FlightPhase::Landing && height < touchdown.height_m && vertical_speed.abs() < touchdown.speed_m_s;
+        // Without the reset this is the thesis's controller, which had no
+        // touchdown logic: it flies, and adapts, straight through each landing.
+        let landed = self.config.mrac.reset_on_touchdown
+            && phase == FlightPhase::Landing
+            && height < touchdown.height_m
+            && vertical_speed.abs() < touchdown.speed_m_s;
         if !self.on_ground && (grounded_phase || landed) {
             self.on_ground = true;
             for axis in &mut self.axes {
