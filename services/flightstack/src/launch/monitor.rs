@@ -58,6 +58,10 @@ impl VehicleMonitor {
         for subscriber in &self.subscribers {
             subscriber.drain(|s| received.push(s))?;
         }
+        // Streams are drained one after another: put the samples back in bus
+        // time order, so each controller tick is paired with the pose and
+        // command of its own time even after a stall lumped many together.
+        received.sort_by_key(|s| s.header().timestamp_ns);
         for sample in received {
             self.observe(sample);
         }
