@@ -13,7 +13,7 @@ use crate::evaluate::residuals_at;
 use crate::features::Feature;
 use crate::model_file::Model;
 use crate::residual::effective_pwm;
-use crate::stats::{autocorrelation, correlation, ljung_box, mean};
+use crate::stats::{autocorrelation, lagged_correlation, ljung_box, mean};
 
 /// Default prediction horizon, s.
 pub const DEFAULT_HORIZON_S: f64 = 0.1;
@@ -211,14 +211,7 @@ fn cross_correlations(
         let input: Option<Vec<f64>> = samples.iter().map(|s| feature.value(s, floor_z_m)).collect();
         let Some(input) = input else { continue };
         let residual = &components[axis];
-        let at = |lag: isize| {
-            let n = input.len() as isize;
-            let (a, b): (Vec<f64>, Vec<f64>) = (0..n)
-                .filter(|i| (0..n).contains(&(i + lag)))
-                .map(|i| (input[i as usize], residual[(i + lag) as usize]))
-                .unzip();
-            correlation(&a, &b)
-        };
+        let at = |lag: isize| lagged_correlation(&input, residual, lag);
         let mut peak = (0.0f64, 0isize);
         for lag in -(max_lag as isize)..=max_lag as isize {
             let c = at(lag);

@@ -65,19 +65,29 @@ pub fn ljung_box(x: &[f64], lags: usize) -> (f64, f64) {
     (q, normal_upper_tail(z))
 }
 
-/// Pearson correlation of `x` and `y` (0 when either is constant).
-pub fn correlation(x: &[f64], y: &[f64]) -> f64 {
-    let (mx, my) = (mean(x), mean(y));
-    let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
-    for (a, b) in x.iter().zip(y) {
-        sxy += (a - mx) * (b - my);
-        sxx += (a - mx).powi(2);
-        syy += (b - my).powi(2);
+/// Pearson correlation of `input[i]` with `residual[i + lag]` over the overlap, without copying.
+pub fn lagged_correlation(input: &[f64], residual: &[f64], lag: isize) -> f64 {
+    let n = input.len().min(residual.len()) as isize;
+    let (from, to) = ((-lag).max(0), (n - lag).min(n));
+    let (mut sx, mut sy, mut sxx, mut syy, mut sxy, mut count) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    for i in from..to {
+        let (x, y) = (input[i as usize], residual[(i + lag) as usize]);
+        sx += x;
+        sy += y;
+        sxx += x * x;
+        syy += y * y;
+        sxy += x * y;
+        count += 1.0;
     }
-    if sxx <= 0.0 || syy <= 0.0 {
+    if count < 2.0 {
+        return 0.0;
+    }
+    let cov = sxy - sx * sy / count;
+    let (vx, vy) = (sxx - sx * sx / count, syy - sy * sy / count);
+    if vx <= 0.0 || vy <= 0.0 {
         0.0
     } else {
-        sxy / (sxx * syy).sqrt()
+        cov / (vx * vy).sqrt()
     }
 }
 
@@ -92,7 +102,9 @@ mod tests {
         assert!((autocorrelation(&alternating, 1) + 0.99).abs() < 0.011);
         assert_eq!(effective_n(100, 0.0), 100.0);
         assert!((effective_n(100, 0.5) - 100.0 / 3.0).abs() < 1e-9);
-        assert!((correlation(&[1.0, 2.0, 3.0], &[2.0, 4.0, 6.5]) - 0.9986).abs() < 1e-3);
+        assert!((lagged_correlation(&[1.0, 2.0, 3.0], &[2.0, 4.0, 6.5], 0) - 0.9986).abs() < 1e-3);
+        // y follows x one sample later: perfect correlation at lag 1.
+        assert!((lagged_correlation(&[1.0, 3.0, 2.0, 5.0], &[0.0, 1.0, 3.0, 2.0, 5.0], 1) - 1.0).abs() < 1e-12);
         // A strongly autocorrelated series fails whiteness; its p-value is tiny.
         let smooth: Vec<f64> = (0..500).map(|k| (k as f64 * 0.05).sin()).collect();
         assert!(ljung_box(&smooth, 10).1 < 1e-6);
