@@ -67,8 +67,29 @@ fn vehicle_processes(v: &VehicleProfile) -> Vec<(&'static str, Vec<String>)> {
         Some(group) => std::net::SocketAddr::new(group.into(), v.mocap_listen.port()),
         None => v.mocap_listen,
     };
-    vec![
-        (
+    let link = match &v.radio {
+        Some(uri) => {
+            let mut radio = vec![
+                "--vehicle".into(),
+                v.name.clone(),
+                "--uri".into(),
+                uri.clone(),
+                "--rigid-body-id".into(),
+                v.rigid_body_id.to_string(),
+            ];
+            if uri.starts_with("sim://") {
+                radio.extend([
+                    "--plant".into(),
+                    path(&v.plant_file),
+                    "--natnet-target".into(),
+                    natnet_target.to_string(),
+                    "--seed".into(),
+                    v.seed.to_string(),
+                ]);
+            }
+            ("radio", radio)
+        }
+        None => (
             "sim-plant",
             vec![
                 "--vehicle".into(),
@@ -85,6 +106,9 @@ fn vehicle_processes(v: &VehicleProfile) -> Vec<(&'static str, Vec<String>)> {
                 v.seed.to_string(),
             ],
         ),
+    };
+    vec![
+        link,
         ("mocap", mocap),
         ("controller", controller),
         ("waypointer", vec!["--vehicle".into(), v.name.clone(), "--mission".into(), path(&v.mission_file)]),
@@ -94,7 +118,14 @@ fn vehicle_processes(v: &VehicleProfile) -> Vec<(&'static str, Vec<String>)> {
 /// Launches `options.profile`; returns whether every process ended well.
 pub fn run(options: &LaunchOptions) -> anyhow::Result<bool> {
     let profile = Profile::load(&options.profile)?;
-    let dir = binary_dir()?;
+    let mut needed: Vec<&str> =
+        profile.vehicles.iter().flat_map(|v| vehicle_processes(v).into_iter().map(|(binary, _)| binary)).collect();
+    if options.record.is_some() {
+        needed.push("recorder");
+    }
+    needed.sort_unstable();
+    needed.dedup();
+    let dir = binary_dir(&needed)?;
     runtime::shutdown::install();
     let node = node_with_prefix("launch", None)?;
     let mut monitors = profile

@@ -11,26 +11,23 @@ use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context};
 
-/// The process binaries `flightstack launch` starts.
-pub const BINARIES: [&str; 5] = ["sim-plant", "mocap", "controller", "waypointer", "recorder"];
-
 /// How long a process may take to stop after SIGTERM before it is killed.
 pub const STOP_GRACE: Duration = Duration::from_secs(5);
 
 /// The directory holding the process binaries: the one `flightstack` runs
-/// from. When it misses some and `flightstack` runs under `cargo run`
+/// from. `needed` names binaries that are each their package's only one
+/// (sim-plant, radio, mocap, controller, waypointer, recorder). When it misses some of them and `flightstack` runs under `cargo run`
 /// (`$CARGO` set), they are built first with the same cargo profile.
-pub fn binary_dir() -> anyhow::Result<PathBuf> {
+pub fn binary_dir(needed: &[&str]) -> anyhow::Result<PathBuf> {
     let exe = std::env::current_exe().context("locate the flightstack executable")?;
     let dir = exe.parent().context("the flightstack executable has no directory")?.to_owned();
-    let missing: Vec<&str> = BINARIES.iter().copied().filter(|b| !dir.join(b).is_file()).collect();
+    let missing: Vec<&str> = needed.iter().copied().filter(|b| !dir.join(b).is_file()).collect();
     if missing.is_empty() {
         return Ok(dir);
     }
     let profile = dir.file_name().and_then(|n| n.to_str()).unwrap_or("debug");
-    let packages = ["sim-plant", "mocap", "controller", "waypointer", "recorder"];
     let mut build = vec!["build".to_owned(), "--profile".to_owned(), cargo_profile(profile).to_owned()];
-    build.extend(packages.iter().flat_map(|p| ["-p".to_owned(), (*p).to_owned()]));
+    build.extend(needed.iter().flat_map(|p| ["-p".to_owned(), (*p).to_owned()]));
     match std::env::var_os("CARGO") {
         Some(cargo) => {
             eprintln!("building the process binaries ({}): cargo {}", missing.join(", "), build.join(" "));

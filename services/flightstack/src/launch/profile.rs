@@ -71,8 +71,11 @@ pub struct VehicleProfile {
     pub mission_file: PathBuf,
     /// The loaded mission.
     pub mission: Mission,
-    /// The plant file the simulator flies.
+    /// The plant file the simulator flies (with `radio`: the vehicle model the controller uses).
     pub plant_file: PathBuf,
+    /// The Crazyflie URI the `radio` process flies instead of `sim-plant`
+    /// (`radio://0/80/2M/E7E7E7E7E7`; `sim://` for the link-level simulated Crazyflie).
+    pub radio: Option<String>,
     /// The loaded plant.
     pub plant: PlantConfig,
     /// Motive's streaming id of the rigid body.
@@ -125,9 +128,12 @@ fn resolve(v: VehicleFile, dir: &Path) -> anyhow::Result<VehicleProfile> {
     let choice = ControllerChoice::parse(&v.controller)
         .with_context(|| format!("key `controller`: {:?} is none of pid, mrac-linear, mrac-rbf", v.controller))?;
     if let Some(uri) = &v.radio {
-        bail!("key `radio`: {uri:?}: the radio link is not built yet; use `plant` to fly the simulator");
+        if !["radio://", "usb://", "sim://"].iter().any(|scheme| uri.starts_with(scheme)) {
+            bail!("key `radio`: {uri:?}: expected radio://<n>/<channel>/<rate>/<address>, usb://<n> or sim://");
+        }
     }
-    let plant_file = dir.join(v.plant.context("key `plant`: missing (the simulator is the only vehicle link so far)")?);
+    let plant_file =
+        dir.join(v.plant.context("key `plant`: missing (the vehicle model; the simulator flies it without `radio`)")?);
     let plant = PlantConfig::load(&plant_file).context("key `plant`")?;
     let controller_file = v.controller_config.map(|f| dir.join(f));
     let controller = match &controller_file {
@@ -145,6 +151,7 @@ fn resolve(v: VehicleFile, dir: &Path) -> anyhow::Result<VehicleProfile> {
         mission,
         plant_file,
         plant,
+        radio: v.radio,
         rigid_body_id: v.rigid_body_id,
         seed: v.seed,
         mocap_listen: v.mocap.listen,
@@ -172,6 +179,22 @@ mod tests {
         assert_eq!(profile.vehicles.len(), 1);
         assert_eq!(profile.vehicles[0].choice, ControllerChoice::MracRbf);
         assert_eq!(profile.vehicles[0].mission.name(), Some("ground-effect-cycles"));
+        assert_eq!(profile.vehicles[0].radio, None);
+    }
+
+    #[test]
+    fn the_lab_profile_flies_the_radio() {
+        let profile = Profile::load(&crate::cli::repository_root().join("deploy/lab.toml")).unwrap();
+        assert_eq!(profile.vehicles[0].radio.as_deref(), Some("radio://0/80/2M/E7E7E7E7E7"));
+        let bad = std::fs::read_to_string(crate::cli::repository_root().join("deploy/lab.toml"))
+            .unwrap()
+            .replace("radio://0/80/2M/E7E7E7E7E7", "tcp://cf");
+        let dir = crate::cli::repository_root().join("deploy");
+        let file = dir.join(format!(".lab-bad-{}.toml", std::process::id()));
+        std::fs::write(&file, bad).unwrap();
+        let error = format!("{:#}", Profile::load(&file).unwrap_err());
+        std::fs::remove_file(&file).unwrap();
+        assert!(error.contains("`radio`") && error.contains("tcp://cf"), "{error}");
     }
 
     #[test]

@@ -1,0 +1,11 @@
+//! The Crazyradio link of flightstack.
+//!
+//! * [`convert`]: bus setpoints and poses to crazyflie-lib's arguments and the
+//!   CRTP bytes they become, and log values back (once, tested).
+//! * [`sim_link`]: a simulated Crazyflie at the link level, a
+//!   `crazyflie_link::ConnectionTrait` backed by `sim_plant::lockstep::Simulation`,
+//!   so the radio path runs through the real crazyflie-lib code without hardware.
+
+pub mod convert;
+pub mod service;
+pub mod sim_link;

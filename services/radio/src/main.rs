@@ -1,0 +1,311 @@
+//! `radio`: the Crazyradio link as a process. Connects to the Crazyflie by URI
+//! (a timeout around every connect-time wait), sends the newest
+//! `<vehicle>/setpoint` at 200 Hz as legacy RPYT setpoints (the thrust-unlock
+//! zero packet first, never a setpoint older than 50 ms: a stop setpoint and
+//! `notify_setpoint_stop` instead), forwards every tracked `<vehicle>/pose` as
+//! external pose, publishes the log blocks as `<vehicle>/vehicle-telemetry`,
+//! and stops the motors at once on an emergency-stop or disarm event. After a
+//! link loss it reconnects (new log blocks, thrust unlocked again) and sends
+//! only setpoints that are fresh then.
+//!
+//! `--uri sim://` flies the link-level simulated Crazyflie
+//! (`radio::sim_link`) through the same crazyflie-lib code, serving NatNet
+//! frames like Motive when `--natnet-target` is given.
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::time::Duration;
+
+use clap::Parser;
+use crazyflie_link::Connection;
+use ipc_types::{
+    monotonic_now_ns, node_with_prefix, open_publisher, open_subscriber, AttitudeSetpoint, FlightEvent,
+    FlightEventKind, Pose, VehicleTelemetry,
+};
+use radio::convert::external_pose_args;
+use radio::service::{self, Outgoing, SetpointGate, TelemetryAssembler, SETPOINT_RATE_HZ};
+use radio::sim_link::{NatNetOut, SimCrazyflie};
+use sim_plant::plant_file::PlantConfig;
+
+/// Command line of the `radio` process.
+#[derive(Debug, Parser)]
+#[command(version, about)]
+struct Args {
+    /// Vehicle whose streams this link serves.
+    #[arg(long, default_value = "cf1")]
+    vehicle: String,
+    /// Crazyflie URI (`radio://0/80/2M/E7E7E7E7E7`), or `sim://` for the link-level simulated Crazyflie.
+    #[arg(long, default_value = "radio://0/80/2M/E7E7E7E7E7")]
+    uri: String,
+    /// Timeout of each connect-time wait, s.
+    #[arg(long, default_value_t = 4.0)]
+    connect_timeout_s: f64,
+    /// Log block period, ms (10 = 100 Hz).
+    #[arg(long, default_value_t = 10)]
+    log_period_ms: u64,
+    /// Motion-capture rigid body forwarded as external pose (any with 0).
+    #[arg(long, default_value_t = 0)]
+    rigid_body_id: i32,
+    /// `sim://` only: plant file of the simulated Crazyflie (the embedded thesis plant without it).
+    #[arg(long)]
+    plant: Option<PathBuf>,
+    /// `sim://` only: where the simulated motion capture sends NatNet frames.
+    #[arg(long)]
+    natnet_target: Option<SocketAddr>,
+    /// `sim://` only: seed of the sensor noise.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// `sim://` only, fault injection: take the simulated radio link down at
+    /// this many seconds after the start ...
+    #[arg(long)]
+    sim_drop_link_at_s: Option<f64>,
+    /// ... for this long, s.
+    #[arg(long, default_value_t = 1.0)]
+    sim_drop_link_for_s: f64,
+}
+
+fn main() -> anyhow::Result<()> {
+    runtime::init_logging();
+    runtime::shutdown::install();
+    let args = Args::parse();
+    let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
+    let result = rt.block_on(run(&args));
+    rt.shutdown_timeout(Duration::from_millis(500));
+    if let Err(e) = result {
+        tracing::error!("{e:#}");
+        std::process::exit(1);
+    }
+    Ok(())
+}
+
+/// The bus side of the link, kept across reconnects.
+struct Bus {
+    setpoints: ipc_types::StreamSubscriber<AttitudeSetpoint>,
+    poses: ipc_types::StreamSubscriber<Pose>,
+    events: ipc_types::StreamSubscriber<FlightEvent>,
+    telemetry: ipc_types::StreamPublisher<VehicleTelemetry>,
+}
+
+/// Counters over the whole run.
+#[derive(Debug, Default)]
+struct Counters {
+    setpoints: u64,
+    poses: u64,
+    late_ticks: u64,
+    missed_ticks: u64,
+    reconnects: u64,
+}
+
+/// How a session with a connected Crazyflie ended.
+enum SessionEnd {
+    /// SIGINT/SIGTERM: stop packets sent.
+    Shutdown,
+    /// The link closed or a send failed: reconnect.
+    LinkLost(String),
+}
+
+async fn run(args: &Args) -> anyhow::Result<()> {
+    let timeout = Duration::from_secs_f64(args.connect_timeout_s);
+    // The simulated vehicle outlives its connections, like a real one.
+    let sim = if args.uri.starts_with("sim://") {
+        let plant = match &args.plant {
+            Some(file) => PlantConfig::load(file)?,
+            None => PlantConfig::thesis_default(),
+        };
+        let natnet = match args.natnet_target {
+            Some(target) => Some(NatNetOut::new(target, args.rigid_body_id.max(1))?),
+            None => None,
+        };
+        Some(SimCrazyflie::with_natnet(&plant, args.seed, natnet))
+    } else {
+        None
+    };
+    let (mut first_sim_link, sim_handle) = match sim {
+        Some((link, handle)) => (Some(link), Some(handle)),
+        None => (None, None),
+    };
+    if let (Some(handle), Some(at_s)) = (sim_handle.clone(), args.sim_drop_link_at_s) {
+        let for_s = args.sim_drop_link_for_s;
+        tokio::spawn(async move {
+            tokio::time::sleep(Duration::from_secs_f64(at_s)).await;
+            tracing::warn!("fault injection: simulated radio link down for {for_s} s");
+            handle.set_link_up(false);
+            tokio::time::sleep(Duration::from_secs_f64(for_s)).await;
+            handle.set_link_up(true);
+            tracing::warn!("fault injection: simulated radio link back");
+        });
+    }
+
+    // tokio's timers are millisecond-grained: the 200 Hz tick comes from an
+    // absolute-deadline timer on a thread of its own.
+    // It starts with the first connection, so connecting is not counted as missed ticks.
+    let (tick_tx, mut ticks) = tokio::sync::mpsc::channel::<runtime::Tick>(4);
+    let mut tick_tx = Some(tick_tx);
+    let mut gate = SetpointGate::default();
+    let mut counters = Counters::default();
+    let mut connected_once = false;
+    // The bus is opened once the vehicle answered: a failed first connect touches no shared memory.
+    let mut bus_node = None;
+    while !runtime::shutdown::requested() {
+        tracing::info!(uri = %args.uri, "connecting");
+        let connecting = async {
+            let cf = match &sim_handle {
+                Some(handle) => {
+                    let link = first_sim_link.take().unwrap_or_else(|| handle.connect());
+                    service::connect_link(Connection::new(Box::new(link)), timeout).await?
+                }
+                None => service::connect_uri(&args.uri, timeout).await?,
+            };
+            let (info, logs) = service::configure(&cf, args.log_period_ms, timeout).await?;
+            Ok::<_, service::RadioError>((cf, info, logs))
+        };
+        let (cf, info, logs) = match connecting.await {
+            Ok(connected) => connected,
+            // The first connect fails the process at once (no dongle, wrong URI, vehicle off).
+            Err(e) if !connected_once => return Err(e.into()),
+            Err(e) => {
+                tracing::warn!("reconnect failed: {e}; retrying (no setpoint is sent meanwhile)");
+                tokio::time::sleep(Duration::from_millis(200)).await;
+                continue;
+            }
+        };
+        if connected_once {
+            counters.reconnects += 1;
+        }
+        connected_once = true;
+        if bus_node.is_none() {
+            let node = node_with_prefix("radio", None)?;
+            let bus = Bus {
+                setpoints: open_subscriber::<AttitudeSetpoint>(&node, &args.vehicle)?,
+                poses: open_subscriber::<Pose>(&node, &args.vehicle)?,
+                events: open_subscriber::<FlightEvent>(&node, &args.vehicle)?,
+                telemetry: open_publisher::<VehicleTelemetry>(&node, &args.vehicle)?,
+            };
+            bus_node = Some((node, bus));
+        }
+        if let Some(tick_tx) = tick_tx.take() {
+            std::thread::spawn(move || {
+                let mut timer = runtime::DeadlineTimer::at_rate_hz(SETPOINT_RATE_HZ);
+                while tick_tx.blocking_send(timer.wait()).is_ok() {}
+            });
+        }
+        let Some((_, bus)) = &bus_node else { unreachable!("the bus was opened above") };
+        tracing::info!(firmware = %info.firmware, "connected; absolute-yaw mode, log blocks every {} ms", args.log_period_ms);
+        gate.new_link();
+        match session(args, bus, &cf, logs, &mut ticks, &mut gate, &mut counters).await? {
+            SessionEnd::Shutdown => {
+                let _ = tokio::time::timeout(Duration::from_millis(500), async {
+                    // Give the uplink task time to flush the stop packets, then close the link.
+                    tokio::time::sleep(Duration::from_millis(50)).await;
+                    cf.disconnect().await;
+                })
+                .await;
+                break;
+            }
+            SessionEnd::LinkLost(reason) => {
+                tracing::warn!("link lost ({reason}); reconnecting, no setpoint is sent meanwhile");
+            }
+        }
+    }
+    tracing::info!(
+        sent_setpoints = counters.setpoints,
+        sent_poses = counters.poses,
+        late_ticks = counters.late_ticks,
+        missed_ticks = counters.missed_ticks,
+        reconnects = counters.reconnects,
+        "stopped"
+    );
+    Ok(())
+}
+
+/// One connection's life: 200 Hz setpoints, poses, events, log blocks,
+/// until shutdown (stop packets sent) or the link is lost.
+async fn session(
+    args: &Args,
+    bus: &Bus,
+    cf: &crazyflie_lib::Crazyflie,
+    mut logs: tokio::sync::mpsc::UnboundedReceiver<service::LogSample>,
+    ticks: &mut tokio::sync::mpsc::Receiver<runtime::Tick>,
+    gate: &mut SetpointGate,
+    counters: &mut Counters,
+) -> anyhow::Result<SessionEnd> {
+    let lost = |e: crazyflie_lib::Error| SessionEnd::LinkLost(e.to_string());
+    let period_ns = (1e9 / SETPOINT_RATE_HZ) as u64;
+    let mut telemetry = TelemetryAssembler::default();
+    let mut newest: Option<AttitudeSetpoint> = None;
+    let mut stats_timer = tokio::time::interval(Duration::from_secs(1));
+    let (mut link_quality, mut reported_battery) = (1.0f32, false);
+    let mut last_index = None;
+    let disconnected = cf.wait_disconnect();
+    tokio::pin!(disconnected);
+    while !runtime::shutdown::requested() {
+        tokio::select! {
+            reason = &mut disconnected => return Ok(SessionEnd::LinkLost(reason)),
+            Some(tick) = ticks.recv() => {
+                // Late: woke more than 0.2 periods after the deadline; missed: deadlines skipped.
+                counters.late_ticks += u64::from(tick.lateness_ns * 5 > period_ns);
+                counters.missed_ticks += last_index.map_or(0, |last: u64| tick.index.saturating_sub(last + 1));
+                last_index = Some(tick.index);
+                let mut stop_now = false;
+                bus.events.drain(|event| match event.kind() {
+                    Ok(FlightEventKind::EmergencyStop | FlightEventKind::Disarm) => stop_now = true,
+                    Ok(kind) => tracing::info!(?kind, "event (the controller and waypointer act on it)"),
+                    Err(e) => tracing::warn!("bad event: {e}"),
+                })?;
+                if stop_now {
+                    gate.emergency_stop();
+                    if let Err(e) = cf.supervisor.send_emergency_stop().await {
+                        return Ok(lost(e));
+                    }
+                    tracing::warn!("emergency stop sent; the Crazyflie stays locked until it is restarted");
+                }
+                let mut tracked = Vec::new();
+                bus.poses.drain(|p| {
+                    if p.tracking_valid == 1 && (args.rigid_body_id == 0 || p.rigid_body_id == args.rigid_body_id) {
+                        tracked.push(p);
+                    }
+                })?;
+                for pose in &tracked {
+                    let (pos, quat) = external_pose_args(pose);
+                    if let Err(e) = cf.localization.external_pose.send_external_pose(pos, quat).await {
+                        return Ok(lost(e));
+                    }
+                    counters.poses += 1;
+                }
+                if let Some(sp) = bus.setpoints.latest()? {
+                    newest = Some(sp);
+                }
+                let decision = gate.tick(monotonic_now_ns(), newest.as_ref());
+                match decision {
+                    Outgoing::Stop => tracing::warn!(
+                        "setpoints stopped (none newer than 50 ms): stop setpoint and notify_setpoint_stop sent"
+                    ),
+                    Outgoing::UnlockThen(_) => tracing::info!("setpoints arrived: thrust unlocked, streaming at 200 Hz"),
+                    _ => {}
+                }
+                counters.setpoints += u64::from(matches!(decision, Outgoing::Setpoint(_) | Outgoing::UnlockThen(_)));
+                if let Err(e) = service::send(cf, decision).await {
+                    return Ok(lost(e));
+                }
+            }
+            Some(sample) = logs.recv() => {
+                if let Some(sample) = telemetry.push(&sample, link_quality) {
+                    if let Err(e) = bus.telemetry.publish(sample) {
+                        tracing::warn!("vehicle telemetry not published: {e}");
+                    }
+                }
+                if let (false, Some(v)) = (reported_battery, telemetry.battery_v()) {
+                    reported_battery = true;
+                    tracing::info!(battery_v = format!("{v:.2}"), "vehicle telemetry streaming");
+                }
+            }
+            _ = stats_timer.tick() => {
+                link_quality = cf.link_service.get_statistics().await.link_quality.unwrap_or(1.0);
+            }
+        }
+    }
+    // Never leave the firmware's watchdog to catch a stopped stream.
+    let stopped = tokio::time::timeout(Duration::from_millis(500), service::stop(cf)).await;
+    tracing::info!(stop_sent = matches!(stopped, Ok(Ok(()))), "shutdown: stop setpoint and notify_setpoint_stop sent");
+    Ok(SessionEnd::Shutdown)
+}

@@ -1,0 +1,395 @@
+//! What the `radio` process does with a connected Crazyflie, without the bus:
+//! the setpoint gate (a pure state machine fed by timestamps), connecting
+//! with a timeout around every wait, the log blocks, and turning log data into
+//! [`VehicleTelemetry`].
+
+use std::future::Future;
+use std::time::Duration;
+
+use crazyflie_lib::subsystems::log::{LogData, LogPeriod};
+use crazyflie_lib::{Crazyflie, NoTocCache, Value};
+use ipc_types::{AttitudeSetpoint, SampleHeader, VehicleTelemetry};
+use tokio::sync::mpsc;
+
+use crate::convert::{bus_euler_from_stabilizer, rpyt_from_setpoint, Rpyt, ABSOLUTE_YAW_PARAM};
+
+/// A setpoint older than this is never sent, ns.
+pub const MAX_SETPOINT_AGE_NS: u64 = 50_000_000;
+/// The setpoint rate, Hz.
+pub const SETPOINT_RATE_HZ: f64 = 200.0;
+
+/// Errors of the radio link.
+#[derive(Debug, thiserror::Error)]
+pub enum RadioError {
+    /// A connect-time wait took too long.
+    #[error("{what}: no answer within {timeout:?}")]
+    Timeout {
+        /// What was waited for.
+        what: &'static str,
+        /// How long.
+        timeout: Duration,
+    },
+    /// No Crazyradio could be opened.
+    #[error(
+        "no Crazyradio found ({0}). Check that the dongle is plugged in (`lsusb | grep 1915:7777`) and that the udev \
+         rule is installed so no root is needed: `sudo cp deploy/udev/99-crazyflie.rules /etc/udev/rules.d/ && sudo \
+         udevadm control --reload-rules && sudo udevadm trigger`, then replug the dongle"
+    )]
+    NoCrazyradio(String),
+    /// crazyflie-lib reported an error.
+    #[error("{what}: {source}")]
+    Lib {
+        /// What was being done.
+        what: &'static str,
+        /// The lib's error.
+        source: crazyflie_lib::Error,
+    },
+}
+
+/// Await `future` at most `timeout`, naming `what` in the error.
+pub async fn within<T>(
+    what: &'static str,
+    timeout: Duration,
+    future: impl Future<Output = Result<T, crazyflie_lib::Error>>,
+) -> Result<T, RadioError> {
+    match tokio::time::timeout(timeout, future).await {
+        Ok(result) => result.map_err(|source| RadioError::Lib { what, source }),
+        Err(_) => Err(RadioError::Timeout { what, timeout }),
+    }
+}
+
+/// What the gate tells the link to send this tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Outgoing {
+    /// The thrust-unlock zero setpoint, then this one.
+    UnlockThen(Rpyt),
+    /// This setpoint.
+    Setpoint(Rpyt),
+    /// Setpoints stopped: a stop setpoint and `notify_setpoint_stop`.
+    Stop,
+    /// Nothing.
+    Nothing,
+}
+
+/// Decides each 200 Hz tick what goes to the Crazyflie, from the newest bus
+/// setpoint and the time; never a setpoint older than [`MAX_SETPOINT_AGE_NS`].
+#[derive(Debug, Clone, Default)]
+pub struct SetpointGate {
+    unlocked: bool,
+    streaming: bool,
+    emergency: bool,
+}
+
+impl SetpointGate {
+    /// The decision at `now_ns` (CLOCK_MONOTONIC) for the newest setpoint received.
+    pub fn tick(&mut self, now_ns: u64, newest: Option<&AttitudeSetpoint>) -> Outgoing {
+        if self.emergency {
+            return Outgoing::Nothing;
+        }
+        let fresh = newest.filter(|s| now_ns.saturating_sub(s.header.timestamp_ns) <= MAX_SETPOINT_AGE_NS);
+        match fresh {
+            Some(setpoint) => {
+                self.streaming = true;
+                let rpyt = rpyt_from_setpoint(setpoint);
+                if std::mem::replace(&mut self.unlocked, true) {
+                    Outgoing::Setpoint(rpyt)
+                } else {
+                    Outgoing::UnlockThen(rpyt)
+                }
+            }
+            None if std::mem::take(&mut self.streaming) => {
+                // notify_setpoint_stop drops the commander to priority DISABLE, which
+                // locks the legacy thrust again (crtp_commander_rpyt.c): unlock on resuming.
+                self.unlocked = false;
+                Outgoing::Stop
+            }
+            None => Outgoing::Nothing,
+        }
+    }
+
+    /// A new connection: the firmware may have locked the thrust (watchdog,
+    /// reboot), so the next setpoint goes after an unlock packet.
+    pub fn new_link(&mut self) {
+        self.unlocked = false;
+        self.streaming = false;
+    }
+
+    /// After an emergency stop nothing more is sent.
+    pub fn emergency_stop(&mut self) {
+        self.emergency = true;
+        self.streaming = false;
+    }
+
+    /// Whether setpoints are being sent (a stop is due on shutdown).
+    pub fn streaming(&self) -> bool {
+        self.streaming
+    }
+}
+
+/// Connect crazyflie-lib over `link` with a timeout around the whole connect path
+/// (protocol version, log and param TOCs, memory count).
+pub async fn connect_link(link: crazyflie_link::Connection, timeout: Duration) -> Result<Crazyflie, RadioError> {
+    within(
+        "connecting (protocol version, log and param tables)",
+        timeout,
+        Crazyflie::connect_from_link(link, NoTocCache),
+    )
+    .await
+}
+
+/// USB vendor and product id of the Crazyradio (PA and 2.0).
+pub const CRAZYRADIO_USB_ID: (&str, &str) = ("1915", "7777");
+/// USB vendor and product id of a Crazyflie on USB.
+pub const CRAZYFLIE_USB_ID: (&str, &str) = ("0483", "5740");
+
+/// Find a USB device by vendor and product id in sysfs (Linux) and check that
+/// its device node can be opened without root. rusb panics (inside
+/// crazyradio) when libusb cannot start, so the radio looks first.
+pub fn check_usb_device(sysfs: &std::path::Path, (vendor, product): (&str, &str)) -> Result<(), RadioError> {
+    let read = |dir: &std::path::Path, file: &str| std::fs::read_to_string(dir.join(file)).map(|s| s.trim().to_owned());
+    let entries =
+        std::fs::read_dir(sysfs).map_err(|e| RadioError::NoCrazyradio(format!("{}: {e}", sysfs.display())))?;
+    let mut found = None;
+    for dir in entries.flatten().map(|e| e.path()) {
+        if read(&dir, "idVendor").ok().as_deref() == Some(vendor)
+            && read(&dir, "idProduct").ok().as_deref() == Some(product)
+        {
+            found = Some(dir);
+            break;
+        }
+    }
+    let Some(dir) = found else {
+        return Err(RadioError::NoCrazyradio(format!("no USB device {vendor}:{product}")));
+    };
+    let number = |file| read(&dir, file).ok().and_then(|s| s.parse::<u32>().ok());
+    if let (Some(bus), Some(dev)) = (number("busnum"), number("devnum")) {
+        let node = format!("/dev/bus/usb/{bus:03}/{dev:03}");
+        if let Err(e) = std::fs::OpenOptions::new().read(true).write(true).open(&node) {
+            return Err(RadioError::NoCrazyradio(format!(
+                "{vendor}:{product} is at {node} but cannot be opened ({e})"
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Open `uri` over a Crazyradio (timeout on the dongle and on the link), then connect.
+pub async fn connect_uri(uri: &str, timeout: Duration) -> Result<Crazyflie, RadioError> {
+    if uri.starts_with("radio://") {
+        check_usb_device(std::path::Path::new("/sys/bus/usb/devices"), CRAZYRADIO_USB_ID)?;
+    } else if uri.starts_with("usb://") {
+        check_usb_device(std::path::Path::new("/sys/bus/usb/devices"), CRAZYFLIE_USB_ID)?;
+    }
+    let owned = uri.to_owned();
+    // Opened in a task of its own: a panic inside crazyradio/rusb becomes an error here.
+    let open = tokio::spawn(async move { crazyflie_link::LinkContext::new().open_link(&owned).await });
+    let link = match tokio::time::timeout(timeout, open).await {
+        Err(_) => return Err(RadioError::Timeout { what: "opening the radio link", timeout }),
+        Ok(Err(join)) => return Err(RadioError::NoCrazyradio(format!("the USB stack failed: {join}"))),
+        Ok(Ok(Err(e))) => {
+            let text = format!("{e}");
+            return Err(
+                if matches!(e, crazyflie_link::Error::CrazyradioError(_) | crazyflie_link::Error::USBSubsystemError(_))
+                {
+                    RadioError::NoCrazyradio(text)
+                } else {
+                    RadioError::Lib { what: "opening the radio link", source: crazyflie_lib::Error::from(e) }
+                },
+            );
+        }
+        Ok(Ok(Ok(link))) => link,
+    };
+    connect_link(link, timeout).await
+}
+
+/// What the vehicle reports at connect.
+#[derive(Debug, Clone)]
+pub struct VehicleInfo {
+    /// Firmware version string.
+    pub firmware: String,
+    /// Battery voltage, V (the first `pm.vbat` sample).
+    pub battery_v: Option<f32>,
+}
+
+/// Log block A: attitude and gyro (24 bytes).
+const BLOCK_ATTITUDE: [&str; 6] =
+    ["stabilizer.roll", "stabilizer.pitch", "stabilizer.yaw", "gyro.x", "gyro.y", "gyro.z"];
+/// Log block B: motors, battery, supervisor state (22 bytes).
+const BLOCK_POWER: [&str; 6] = ["motor.m1", "motor.m2", "motor.m3", "motor.m4", "pm.vbat", "supervisor.info"];
+
+/// A log sample from one of the two blocks.
+#[derive(Debug)]
+pub struct LogSample {
+    /// 0: attitude and gyro, 1: motors, battery, supervisor.
+    pub block: usize,
+    /// The values.
+    pub data: LogData,
+}
+
+/// Select absolute-yaw mode, read the firmware version, and start the two
+/// log blocks at `period_ms` (10 ms = 100 Hz); their samples go to the returned channel.
+pub async fn configure(
+    cf: &Crazyflie,
+    period_ms: u64,
+    timeout: Duration,
+) -> Result<(VehicleInfo, mpsc::UnboundedReceiver<LogSample>), RadioError> {
+    let firmware = within("reading the firmware version", timeout, cf.platform.firmware_version()).await?;
+    within("setting absolute-yaw mode", timeout, cf.param.set(ABSOLUTE_YAW_PARAM, 1u8)).await?;
+    let (tx, rx) = mpsc::unbounded_channel();
+    for (index, names) in [BLOCK_ATTITUDE, BLOCK_POWER].iter().enumerate() {
+        let mut block = within("creating a log block", timeout, cf.log.create_block()).await?;
+        for name in names {
+            match within("adding a log variable", timeout, block.add_variable(name)).await {
+                // A firmware without one of them still flies; the telemetry field stays NaN/0.
+                Err(RadioError::Lib { source: crazyflie_lib::Error::VariableNotFound, .. }) => {
+                    tracing::warn!("log variable {name} is not in this firmware's table of contents");
+                }
+                other => other?,
+            }
+        }
+        let period =
+            LogPeriod::from_millis(period_ms).map_err(|source| RadioError::Lib { what: "log period", source })?;
+        let stream = within("starting a log block", timeout, block.start(period)).await?;
+        let tx = tx.clone();
+        tokio::spawn(async move {
+            while let Ok(data) = stream.next().await {
+                if tx.send(LogSample { block: index, data }).is_err() {
+                    break;
+                }
+            }
+        });
+    }
+    Ok((VehicleInfo { firmware, battery_v: None }, rx))
+}
+
+fn value(data: &LogData, name: &str) -> f32 {
+    data.data.get(name).map_or(f32::NAN, |v: &Value| v.to_f64_lossy() as f32)
+}
+
+/// Folds the two log blocks into vehicle telemetry; a sample is complete when the attitude block arrives.
+#[derive(Debug, Clone, Default)]
+pub struct TelemetryAssembler {
+    latest: VehicleTelemetry,
+    sequence: u64,
+    has_power: bool,
+    /// The newest `supervisor.info` bit field.
+    pub supervisor_info: u16,
+}
+
+impl TelemetryAssembler {
+    /// Take in one log sample; the telemetry to publish when it completes one.
+    pub fn push(&mut self, sample: &LogSample, link_quality: f32) -> Option<VehicleTelemetry> {
+        let d = &sample.data;
+        if sample.block == 1 {
+            self.latest.motor_pwm =
+                ["motor.m1", "motor.m2", "motor.m3", "motor.m4"].map(|m| value(d, m).clamp(0.0, 65535.0) as u16);
+            let vbat = value(d, "pm.vbat");
+            self.latest.battery_v = if vbat.is_finite() { vbat } else { 0.0 };
+            self.supervisor_info = value(d, "supervisor.info") as u16;
+            self.has_power = true;
+            return None;
+        }
+        let [roll, pitch, yaw] = bus_euler_from_stabilizer(
+            value(d, "stabilizer.roll"),
+            value(d, "stabilizer.pitch"),
+            value(d, "stabilizer.yaw"),
+        );
+        let rates = ["gyro.x", "gyro.y", "gyro.z"].map(|g| value(d, g).to_radians());
+        if !self.has_power || ![roll, pitch, yaw, rates[0], rates[1], rates[2]].iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        self.latest.header = SampleHeader::now(self.sequence);
+        self.sequence += 1;
+        self.latest.roll_rad = roll;
+        self.latest.pitch_rad = pitch;
+        self.latest.yaw_rad = yaw;
+        self.latest.body_rates_radps = rates;
+        self.latest.link_quality = link_quality.clamp(0.0, 1.0);
+        Some(self.latest)
+    }
+
+    /// The newest battery voltage, V, once the power block arrived.
+    pub fn battery_v(&self) -> Option<f32> {
+        self.has_power.then_some(self.latest.battery_v)
+    }
+}
+
+/// Send what the gate decided.
+pub async fn send(cf: &Crazyflie, decision: Outgoing) -> Result<(), crazyflie_lib::Error> {
+    let rpyt = |r: Rpyt| cf.commander.setpoint_rpyt(r.roll_deg, r.pitch_deg, r.yaw_deg, r.thrust);
+    match decision {
+        Outgoing::UnlockThen(r) => {
+            rpyt(Rpyt::UNLOCK).await?;
+            rpyt(r).await
+        }
+        Outgoing::Setpoint(r) => rpyt(r).await,
+        Outgoing::Stop => stop(cf).await,
+        Outgoing::Nothing => Ok(()),
+    }
+}
+
+/// A stop setpoint, then `notify_setpoint_stop` (no grace period).
+pub async fn stop(cf: &Crazyflie) -> Result<(), crazyflie_lib::Error> {
+    cf.commander.setpoint_stop().await?;
+    cf.commander.notify_setpoint_stop(0).await
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn setpoint(t_ns: u64, thrust: f32) -> AttitudeSetpoint {
+        AttitudeSetpoint {
+            header: SampleHeader { timestamp_ns: t_ns, ..SampleHeader::now(0) },
+            roll_rad: 0.0,
+            pitch_rad: 0.0,
+            yaw_rad: 0.0,
+            thrust_pwm: thrust,
+        }
+    }
+
+    #[test]
+    fn the_gate_unlocks_first_then_streams_then_stops_once_when_setpoints_age() {
+        let mut gate = SetpointGate::default();
+        let ms = 1_000_000;
+        assert_eq!(gate.tick(0, None), Outgoing::Nothing);
+        let sp = setpoint(100 * ms, 40000.0);
+        assert!(matches!(gate.tick(101 * ms, Some(&sp)), Outgoing::UnlockThen(r) if r.thrust == 40000));
+        assert!(matches!(gate.tick(105 * ms, Some(&sp)), Outgoing::Setpoint(_)));
+        assert!(matches!(gate.tick(150 * ms, Some(&sp)), Outgoing::Setpoint(_)), "50 ms old is still fresh");
+        assert_eq!(gate.tick(150 * ms + 1, Some(&sp)), Outgoing::Stop, "never a setpoint older than 50 ms");
+        assert_eq!(gate.tick(160 * ms, Some(&sp)), Outgoing::Nothing);
+        let again = setpoint(200 * ms, 30000.0);
+        assert!(
+            matches!(gate.tick(201 * ms, Some(&again)), Outgoing::UnlockThen(_)),
+            "the stop locked the thrust again"
+        );
+    }
+
+    #[test]
+    fn after_an_emergency_stop_nothing_is_sent() {
+        let mut gate = SetpointGate::default();
+        let sp = setpoint(0, 40000.0);
+        gate.tick(1, Some(&sp));
+        gate.emergency_stop();
+        assert_eq!(gate.tick(2, Some(&sp)), Outgoing::Nothing);
+        assert!(!gate.streaming());
+    }
+
+    #[test]
+    fn a_missing_crazyradio_is_named_with_the_udev_hint() {
+        let dir = std::env::temp_dir().join(format!("radio-sysfs-{}", std::process::id()));
+        let other = dir.join("1-1");
+        std::fs::create_dir_all(&other).unwrap();
+        std::fs::write(other.join("idVendor"), "046d\n").unwrap();
+        std::fs::write(other.join("idProduct"), "c077\n").unwrap();
+        let err = check_usb_device(&dir, CRAZYRADIO_USB_ID).unwrap_err().to_string();
+        assert!(err.contains("no Crazyradio found") && err.contains("99-crazyflie.rules"), "{err}");
+        let radio = dir.join("1-2");
+        std::fs::create_dir_all(&radio).unwrap();
+        std::fs::write(radio.join("idVendor"), "1915\n").unwrap();
+        std::fs::write(radio.join("idProduct"), "7777\n").unwrap();
+        assert!(check_usb_device(&dir, CRAZYRADIO_USB_ID).is_ok());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

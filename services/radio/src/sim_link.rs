@@ -1,0 +1,643 @@
+//! A simulated Crazyflie at the link level.
+//!
+//! [`SimCrazyflie`] implements `crazyflie_link::ConnectionTrait`, so
+//! `Crazyflie::connect_from_link(Connection::new(Box::new(sim)), NoTocCache)`
+//! runs crazyflie-lib's real connect path against it. It answers exactly what
+//! crazyflie-lib 0.8.2 asks at connect: the protocol version (platform port,
+//! version channel), the log and parameter tables of contents (TOC info, then
+//! every item), the log reset and the memory count. Behind it runs
+//! `sim_plant::lockstep::Simulation` (physics, sensors and the firmware
+//! attitude law) in real time; it decodes legacy setpoints the way the
+//! firmware does (thrust locked until one zero-thrust packet and again after
+//! `notify_setpoint_stop`, below 1000 is 0,
+//! cap 60000, pitch legacy-inverted, yaw absolute or an inverted rate after
+//! `flightmode.stabModeYaw`), the commander watchdog (level after 500 ms,
+//! stop after 2 s), stop and notify-stop packets, external poses, supervisor
+//! and localization emergency stops, parameter writes, and streams the log
+//! blocks it is asked for. Every packet that arrives is also kept, with its
+//! arrival time, for tests ([`SimHandle::uplink`]).
+
+use std::collections::BTreeMap;
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::{Duration, Instant};
+
+use async_trait::async_trait;
+use attitude_lqr::AttitudeCommand;
+use crazyflie_link::{ConnectionStatus, ConnectionTrait, Packet, RadioLinkStatistics};
+use ipc_types::monotonic_now_ns;
+use sim_plant::lockstep::{Simulation, Start};
+use sim_plant::natnet_encode::{encode_frame, FrameTiming, MotiveBody};
+use sim_plant::plant_file::PlantConfig;
+use tokio::sync::{mpsc, watch};
+
+use crate::convert::{decode_external_pose, legacy_thrust, LegacyPacket};
+
+const PARAM_PORT: u8 = 2;
+const COMMANDER_PORT: u8 = 3;
+const MEMORY_PORT: u8 = 4;
+const LOG_PORT: u8 = 5;
+const LOCALIZATION_PORT: u8 = 6;
+const GENERIC_SETPOINT_PORT: u8 = 7;
+const SUPERVISOR_PORT: u8 = 9;
+const PLATFORM_PORT: u8 = 13;
+const LINK_PORT: u8 = 15;
+
+/// The protocol version the simulated firmware reports (crazyflie-lib 0.8.2 accepts 12 and 13).
+pub const PROTOCOL_VERSION: u8 = 12;
+/// The firmware version string it reports.
+pub const FIRMWARE_VERSION: &str = "2026.04 flightstack-sim";
+/// Largest log block payload: a 30-byte CRTP payload less the block id and the 3-byte timestamp.
+const MAX_LOG_BLOCK_BYTES: usize = 26;
+/// The commander watchdog: no setpoint this long levels the vehicle.
+const LEVEL_AFTER: Duration = Duration::from_millis(500);
+/// No setpoint this long stops the motors until reboot.
+const STOP_AFTER: Duration = Duration::from_millis(2000);
+
+/// Log variable types as the log TOC encodes them.
+const LOG_U16: u8 = 2;
+const LOG_U32: u8 = 3;
+const LOG_F32: u8 = 7;
+/// Parameter type of a writable u8.
+const PARAM_U8: u8 = 0x08;
+
+/// The log table of contents: (group, name, type).
+const LOG_TOC: [(&str, &str, u8); 12] = [
+    ("stabilizer", "roll", LOG_F32),
+    ("stabilizer", "pitch", LOG_F32),
+    ("stabilizer", "yaw", LOG_F32),
+    ("gyro", "x", LOG_F32),
+    ("gyro", "y", LOG_F32),
+    ("gyro", "z", LOG_F32),
+    ("motor", "m1", LOG_U32),
+    ("motor", "m2", LOG_U32),
+    ("motor", "m3", LOG_U32),
+    ("motor", "m4", LOG_U32),
+    ("pm", "vbat", LOG_F32),
+    ("supervisor", "info", LOG_U16),
+];
+
+/// The parameter table of contents: (group, name), all writable u8.
+const PARAM_TOC: [(&str, &str); 3] =
+    [("flightmode", "stabModeYaw"), ("stabilizer", "controller"), ("stabilizer", "stop")];
+
+/// The simulated motion capture: NatNet frames over UDP, like Motive (as the `sim-plant` process serves them).
+pub struct NatNetOut {
+    socket: std::net::UdpSocket,
+    target: std::net::SocketAddr,
+    rigid_body_id: i32,
+    frames: i32,
+    start_ns: u64,
+}
+
+impl NatNetOut {
+    /// Frames of rigid body `rigid_body_id` to `target`, sent from an ephemeral loopback port.
+    pub fn new(target: std::net::SocketAddr, rigid_body_id: i32) -> std::io::Result<Self> {
+        let socket = std::net::UdpSocket::bind("127.0.0.1:0")?;
+        Ok(Self { socket, target, rigid_body_id, frames: 0, start_ns: monotonic_now_ns() })
+    }
+
+    fn send(&mut self, frame: &sim_plant::sensors::MocapSample) {
+        let timing = FrameTiming {
+            timestamp_s: frame.capture_time_s,
+            mid_exposure_ticks: self.start_ns + (frame.capture_time_s * 1e9) as u64,
+            transmit_ticks: monotonic_now_ns(),
+        };
+        let body = MotiveBody::from_enu(self.rigid_body_id, &frame.position, &frame.attitude, true);
+        if let Err(e) = self.socket.send_to(&encode_frame(self.frames, &timing, &[body]), self.target) {
+            tracing::warn!("NatNet frame not sent: {e}");
+        }
+        self.frames = self.frames.wrapping_add(1);
+    }
+}
+
+/// One packet the simulated Crazyflie received, as decoded.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Uplink {
+    /// A legacy RPYT setpoint (CRTP port 3), the wire fields.
+    Setpoint(LegacyPacket),
+    /// An external pose: position (m) and quaternion x, y, z, w.
+    ExternalPose([f32; 3], [f32; 4]),
+    /// A generic stop setpoint (port 7, channel 0, type 0).
+    Stop,
+    /// `notify_setpoint_stop` with its remain-valid time, ms.
+    NotifySetpointStop(u32),
+    /// A supervisor or localization emergency stop.
+    EmergencyStop,
+    /// A parameter write: TOC id and value bytes.
+    ParamWrite(u16, u8),
+}
+
+/// An [`Uplink`] with the instant it arrived.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Received {
+    /// Arrival time.
+    pub at: Instant,
+    /// What arrived.
+    pub packet: Uplink,
+}
+
+struct LogBlock {
+    variables: Vec<usize>,
+    period_ms: u64,
+    next_ms: Option<u64>,
+}
+
+struct State {
+    sim: Simulation,
+    physics_hz: u32,
+    start: Instant,
+    steps: u64,
+    thrust_locked: bool,
+    emergency: bool,
+    watchdog_stopped: bool,
+    absolute_yaw: bool,
+    params: [u8; PARAM_TOC.len()],
+    command: AttitudeCommand,
+    held_yaw_rad: f32,
+    last_setpoint: Option<Instant>,
+    blocks: BTreeMap<u8, LogBlock>,
+    received: Vec<Received>,
+    link_up: bool,
+    link_down_since: Option<Instant>,
+    natnet: Option<NatNetOut>,
+}
+
+/// How long the radio link may lose every packet before the connection
+/// closes (crazyflie-link's default receive timeout).
+pub const LINK_TIMEOUT: Duration = Duration::from_millis(1000);
+
+/// The current connection's ends on the vehicle side.
+struct LinkEnd {
+    downlink: mpsc::UnboundedSender<Packet>,
+    status: Arc<watch::Sender<Option<String>>>,
+}
+
+struct Shared {
+    state: Mutex<State>,
+    link: Mutex<LinkEnd>,
+}
+
+impl Shared {
+    fn lock(&self) -> MutexGuard<'_, State> {
+        self.state.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    fn link(&self) -> MutexGuard<'_, LinkEnd> {
+        self.link.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    fn reply(&self, port: u8, channel: u8, data: Vec<u8>) {
+        let _ = self.link().downlink.send(Packet::new(port, channel, data));
+    }
+
+    /// A new connection to the same vehicle; the previous one is closed.
+    fn connect(self: &Arc<Self>) -> SimCrazyflie {
+        let (tx, rx) = mpsc::unbounded_channel();
+        let status = Arc::new(watch::channel(None).0);
+        let old = std::mem::replace(&mut *self.link(), LinkEnd { downlink: tx, status: status.clone() });
+        close_with(&old.status, "replaced by a new connection");
+        SimCrazyflie { shared: self.clone(), status, downlink: tokio::sync::Mutex::new(rx) }
+    }
+}
+
+/// Close a connection with `reason`, unless it is closed already.
+fn close_with(status: &watch::Sender<Option<String>>, reason: &str) {
+    status.send_if_modified(|s| {
+        let open = s.is_none();
+        if open {
+            *s = Some(reason.into());
+        }
+        open
+    });
+}
+
+/// The simulated Crazyflie as a crazyflie-link connection.
+pub struct SimCrazyflie {
+    shared: Arc<Shared>,
+    status: Arc<watch::Sender<Option<String>>>,
+    downlink: tokio::sync::Mutex<mpsc::UnboundedReceiver<Packet>>,
+}
+
+/// A handle on a running [`SimCrazyflie`] for tests and the `sim://` link.
+#[derive(Clone)]
+pub struct SimHandle(Arc<Shared>);
+
+impl SimHandle {
+    /// Every packet received so far.
+    pub fn uplink(&self) -> Vec<Received> {
+        self.0.lock().received.clone()
+    }
+
+    /// Simulated time, s.
+    pub fn time_s(&self) -> f64 {
+        self.0.lock().sim.time_s()
+    }
+
+    /// Position of the simulated vehicle, m, world ENU.
+    pub fn position_m(&self) -> [f64; 3] {
+        let p = self.0.lock().sim.plant().state().flight.position;
+        [p.x, p.y, p.z]
+    }
+
+    /// The motor commands the firmware law outputs now.
+    pub fn motor_command(&self) -> [u16; 4] {
+        self.0.lock().sim.motor_command()
+    }
+
+    /// Whether the thrust is still locked (no zero-thrust setpoint yet).
+    pub fn thrust_locked(&self) -> bool {
+        self.0.lock().thrust_locked
+    }
+
+    /// Take the radio link down (every packet lost both ways; after
+    /// [`LINK_TIMEOUT`] the connection closes) or bring it back.
+    pub fn set_link_up(&self, up: bool) {
+        let mut s = self.0.lock();
+        s.link_up = up;
+        s.link_down_since = if up { None } else { s.link_down_since.or(Some(Instant::now())) };
+    }
+
+    /// Open a new connection to the same simulated vehicle (a reconnect).
+    pub fn connect(&self) -> SimCrazyflie {
+        self.0.connect()
+    }
+}
+
+impl SimCrazyflie {
+    /// A simulated Crazyflie resting on the floor of `plant`; it starts
+    /// simulating in real time at once (call inside a tokio runtime).
+    pub fn new(plant: &PlantConfig, seed: u64) -> (Self, SimHandle) {
+        Self::with_natnet(plant, seed, None)
+    }
+
+    /// As [`SimCrazyflie::new`], serving motion capture as NatNet frames through `natnet`.
+    pub fn with_natnet(plant: &PlantConfig, seed: u64, natnet: Option<NatNetOut>) -> (Self, SimHandle) {
+        let state = State {
+            sim: Simulation::new(plant, Start::OnFloor { x: 0.0, y: 0.0, yaw: 0.0 }, seed),
+            physics_hz: plant.physics_rate_hz,
+            start: Instant::now(),
+            steps: 0,
+            thrust_locked: true,
+            emergency: false,
+            watchdog_stopped: false,
+            absolute_yaw: false,
+            params: [0; PARAM_TOC.len()],
+            command: AttitudeCommand { euler: [0.0; 3], thrust_pwm: 0.0 },
+            held_yaw_rad: 0.0,
+            last_setpoint: None,
+            blocks: BTreeMap::new(),
+            received: Vec::new(),
+            link_up: true,
+            link_down_since: None,
+            natnet,
+        };
+        let (tx, _) = mpsc::unbounded_channel();
+        let link = LinkEnd { downlink: tx, status: Arc::new(watch::channel(Some("not connected".into())).0) };
+        let shared = Arc::new(Shared { state: Mutex::new(state), link: Mutex::new(link) });
+        // The vehicle lives as long as a handle or a connection does.
+        tokio::spawn(run_physics(Arc::downgrade(&shared)));
+        let connection = shared.connect();
+        (connection, SimHandle(shared))
+    }
+
+    fn closed_reason(&self) -> Option<String> {
+        self.status.borrow().clone()
+    }
+}
+
+/// Steps the simulation to follow the wall clock and sends due log blocks.
+async fn run_physics(vehicle: std::sync::Weak<Shared>) {
+    let mut interval = tokio::time::interval(Duration::from_millis(1));
+    interval.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    loop {
+        interval.tick().await;
+        let Some(shared) = vehicle.upgrade() else { return };
+        let mut out = Vec::new();
+        {
+            let mut s = shared.lock();
+            let now = Instant::now();
+            if s.link_down_since.is_some_and(|since| now - since > LINK_TIMEOUT) {
+                let link = shared.link();
+                close_with(&link.status, "radio link timeout");
+            }
+            let due = (now - s.start).as_nanos() as u64 * u64::from(s.physics_hz) / 1_000_000_000;
+            let command = s.commanded(now);
+            s.sim.set_command(command);
+            while s.steps < due {
+                let frame = s.sim.step();
+                if let (Some(frame), Some(natnet)) = (frame, s.natnet.as_mut()) {
+                    natnet.send(&frame);
+                }
+                s.steps += 1;
+                let time_ms = s.sim.time_ns() / 1_000_000;
+                let values = s.log_values();
+                let link_up = s.link_up;
+                for (&id, block) in s.blocks.iter_mut() {
+                    if let Some(next) = block.next_ms.filter(|&next| time_ms >= next) {
+                        block.next_ms = Some(next + block.period_ms);
+                        if link_up {
+                            let mut data = vec![id];
+                            data.extend_from_slice(&(time_ms as u32).to_le_bytes()[..3]);
+                            for &v in &block.variables {
+                                data.extend_from_slice(&values[v]);
+                            }
+                            out.push(data);
+                        }
+                    }
+                }
+            }
+        }
+        for data in out {
+            shared.reply(LOG_PORT, 2, data);
+        }
+    }
+}
+
+impl State {
+    /// What the firmware flies now: the newest setpoint through the thrust
+    /// lock, the emergency stop and the commander watchdog.
+    fn commanded(&mut self, now: Instant) -> AttitudeCommand {
+        let off = AttitudeCommand { euler: [0.0; 3], thrust_pwm: 0.0 };
+        let Some(last) = self.last_setpoint else { return off };
+        let age = now - last;
+        self.watchdog_stopped |= age > STOP_AFTER;
+        if self.emergency || self.watchdog_stopped || self.thrust_locked {
+            off
+        } else if age > LEVEL_AFTER {
+            AttitudeCommand { euler: [0.0, 0.0, self.command.euler[2]], ..self.command }
+        } else {
+            self.command
+        }
+    }
+
+    /// Every log variable's bytes now, in TOC order, in the firmware's units.
+    fn log_values(&self) -> Vec<Vec<u8>> {
+        let flight = &self.sim.plant().state().flight;
+        let [roll, pitch, yaw] = flight.euler().map(|a| a.to_degrees() as f32);
+        let rates = [flight.body_rates.x, flight.body_rates.y, flight.body_rates.z].map(|r| r.to_degrees() as f32);
+        let motors = self.sim.motor_command();
+        let flying = motors.iter().any(|&m| m > 0);
+        // supervisor.info bits: can be armed, is armed, auto armed, can fly, is flying, tumbled, locked.
+        let info: u16 = 0b1111 | (u16::from(flying) << 4) | (u16::from(self.emergency || self.watchdog_stopped) << 6);
+        let mut values: Vec<Vec<u8>> = vec![
+            roll.to_le_bytes().to_vec(),
+            // The legacy log convention: stabilizer.pitch is inverted (positive nose up).
+            (-pitch).to_le_bytes().to_vec(),
+            yaw.to_le_bytes().to_vec(),
+        ];
+        values.extend(rates.iter().map(|r| r.to_le_bytes().to_vec()));
+        values.extend(motors.iter().map(|&m| u32::from(m).to_le_bytes().to_vec()));
+        values.push((self.sim.plant().battery_voltage_v() as f32).to_le_bytes().to_vec());
+        values.push(info.to_le_bytes().to_vec());
+        values
+    }
+
+    fn on_setpoint(&mut self, packet: LegacyPacket, now: Instant) {
+        // crtp_commander_rpyt.c: only a raw thrust of exactly 0 unlocks.
+        let thrust = legacy_thrust(f32::from(packet.thrust));
+        if packet.thrust == 0 {
+            self.thrust_locked = false;
+        }
+        let dt = self.last_setpoint.map_or(0.0, |t| (now - t).as_secs_f32().min(0.05));
+        let measured_yaw = self.sim.plant().state().flight.euler()[2] as f32;
+        if thrust == 0 {
+            self.held_yaw_rad = measured_yaw;
+        }
+        let yaw = if self.absolute_yaw {
+            packet.yaw.to_radians()
+        } else {
+            // Rate mode: the firmware inverts the legacy yaw rate, then integrates it.
+            self.held_yaw_rad += -packet.yaw.to_radians() * dt;
+            self.held_yaw_rad
+        };
+        self.command = AttitudeCommand {
+            euler: [packet.roll.to_radians(), -packet.pitch.to_radians(), yaw],
+            thrust_pwm: thrust.into(),
+        };
+        self.last_setpoint = Some(now);
+    }
+
+    fn stop_setpoint(&mut self, now: Instant) {
+        self.command = AttitudeCommand { euler: [0.0; 3], thrust_pwm: 0.0 };
+        self.last_setpoint = Some(now);
+    }
+}
+
+fn toc_item(index: u16, item_type: u8, group: &str, name: &str) -> Vec<u8> {
+    let mut data = vec![2, (index & 0xff) as u8, (index >> 8) as u8, item_type];
+    data.extend_from_slice(group.as_bytes());
+    data.push(0);
+    data.extend_from_slice(name.as_bytes());
+    data.push(0);
+    data
+}
+
+fn toc_info(len: usize, crc: u32) -> Vec<u8> {
+    let mut data = vec![3];
+    data.extend_from_slice(&(len as u16).to_le_bytes());
+    data.extend_from_slice(&crc.to_le_bytes());
+    data.extend_from_slice(&[16, 16]);
+    data
+}
+
+impl Shared {
+    /// Handle one packet from the lib, as the firmware would.
+    fn handle(&self, packet: Packet) {
+        let (port, channel, data) = (packet.get_port(), packet.get_channel(), packet.get_data().clone());
+        let now = Instant::now();
+        let mut s = self.lock();
+        if !s.link_up {
+            return;
+        }
+        let record = |s: &mut State, packet: Uplink| s.received.push(Received { at: now, packet });
+        match (port, channel, data.first().copied()) {
+            (PLATFORM_PORT, 1, Some(0)) => self.reply(PLATFORM_PORT, 1, vec![0, PROTOCOL_VERSION]),
+            (PLATFORM_PORT, 1, Some(1)) => {
+                let mut reply = vec![1];
+                reply.extend_from_slice(FIRMWARE_VERSION.as_bytes());
+                self.reply(PLATFORM_PORT, 1, reply);
+            }
+            (PLATFORM_PORT, 1, Some(2)) => {
+                let mut reply = vec![2];
+                reply.extend_from_slice(b"Crazyflie 2.1 (simulated)");
+                self.reply(PLATFORM_PORT, 1, reply);
+            }
+            (LOG_PORT, 0, Some(3)) => self.reply(LOG_PORT, 0, toc_info(LOG_TOC.len(), 0x5f1c_0001)),
+            (LOG_PORT, 0, Some(2)) if data.len() >= 3 => {
+                let index = u16::from_le_bytes([data[1], data[2]]);
+                if let Some((group, name, item_type)) = LOG_TOC.get(usize::from(index)) {
+                    self.reply(LOG_PORT, 0, toc_item(index, *item_type, group, name));
+                }
+            }
+            (LOG_PORT, 1, Some(command)) => {
+                let block = data.get(1).copied().unwrap_or(0);
+                let error = match command {
+                    // Reset: every block deleted.
+                    5 => {
+                        s.blocks.clear();
+                        0
+                    }
+                    // Create (v2).
+                    6 => {
+                        s.blocks.insert(block, LogBlock { variables: Vec::new(), period_ms: 10, next_ms: None });
+                        0
+                    }
+                    // Append (v2): type, id u16.
+                    7 if data.len() >= 5 => {
+                        let id = usize::from(u16::from_le_bytes([data[3], data[4]]));
+                        match (s.blocks.get_mut(&block), LOG_TOC.get(id)) {
+                            (Some(b), Some(_)) => {
+                                let size = |v: &usize| if LOG_TOC[*v].2 == LOG_U16 { 2 } else { 4 };
+                                if b.variables.iter().map(size).sum::<usize>() + size(&id) > MAX_LOG_BLOCK_BYTES {
+                                    7 // E2BIG
+                                } else {
+                                    b.variables.push(id);
+                                    0
+                                }
+                            }
+                            _ => 2, // ENOENT
+                        }
+                    }
+                    // Start: period in 10 ms units.
+                    3 => {
+                        let time_ms = s.sim.time_ns() / 1_000_000;
+                        let period = u64::from(data.get(2).copied().unwrap_or(1).max(1)) * 10;
+                        match s.blocks.get_mut(&block) {
+                            Some(b) => {
+                                b.period_ms = period;
+                                b.next_ms = Some(time_ms + period);
+                                0
+                            }
+                            None => 2,
+                        }
+                    }
+                    // Stop.
+                    4 => match s.blocks.get_mut(&block) {
+                        Some(b) => {
+                            b.next_ms = None;
+                            0
+                        }
+                        None => 2,
+                    },
+                    // Delete.
+                    2 => {
+                        if s.blocks.remove(&block).is_some() {
+                            0
+                        } else {
+                            2
+                        }
+                    }
+                    _ => 1,
+                };
+                let reply = if command == 5 { vec![5, 0, 0] } else { vec![command, block, error] };
+                self.reply(LOG_PORT, 1, reply);
+            }
+            (PARAM_PORT, 0, Some(3)) => self.reply(PARAM_PORT, 0, toc_info(PARAM_TOC.len(), 0x5f1c_0002)),
+            (PARAM_PORT, 0, Some(2)) if data.len() >= 3 => {
+                let index = u16::from_le_bytes([data[1], data[2]]);
+                if let Some((group, name)) = PARAM_TOC.get(usize::from(index)) {
+                    self.reply(PARAM_PORT, 0, toc_item(index, PARAM_U8, group, name));
+                }
+            }
+            (PARAM_PORT, 1, _) if data.len() >= 2 => {
+                let id = u16::from_le_bytes([data[0], data[1]]);
+                if let Some(&value) = s.params.get(usize::from(id)) {
+                    self.reply(PARAM_PORT, 1, vec![data[0], data[1], 0, value]);
+                }
+            }
+            (PARAM_PORT, 2, _) if data.len() == 3 => {
+                let id = u16::from_le_bytes([data[0], data[1]]);
+                if usize::from(id) < PARAM_TOC.len() {
+                    s.params[usize::from(id)] = data[2];
+                    s.absolute_yaw = s.params[0] == 1;
+                    if id == 2 && data[2] != 0 {
+                        s.emergency = true;
+                    }
+                    record(&mut s, Uplink::ParamWrite(id, data[2]));
+                    self.reply(PARAM_PORT, 2, data.clone());
+                }
+            }
+            (MEMORY_PORT, 0, Some(1)) => self.reply(MEMORY_PORT, 0, vec![1, 0]),
+            (COMMANDER_PORT, 0, _) => {
+                if let Some(packet) = LegacyPacket::decode(&data) {
+                    s.on_setpoint(packet, now);
+                    record(&mut s, Uplink::Setpoint(packet));
+                }
+            }
+            (GENERIC_SETPOINT_PORT, 0, Some(0)) => {
+                s.stop_setpoint(now);
+                record(&mut s, Uplink::Stop);
+            }
+            (GENERIC_SETPOINT_PORT, 1, Some(0)) if data.len() == 5 => {
+                let ms = u32::from_le_bytes([data[1], data[2], data[3], data[4]]);
+                // The commander drops to priority DISABLE, which locks the legacy thrust again.
+                s.thrust_locked = true;
+                record(&mut s, Uplink::NotifySetpointStop(ms));
+            }
+            (LOCALIZATION_PORT, 1, Some(8)) => {
+                if let Some((pos, quat)) = decode_external_pose(&data) {
+                    record(&mut s, Uplink::ExternalPose(pos, quat));
+                }
+            }
+            (LOCALIZATION_PORT, 1, Some(3)) | (SUPERVISOR_PORT, 1, Some(3)) => {
+                s.emergency = true;
+                record(&mut s, Uplink::EmergencyStop);
+            }
+            // Link echo (ping, bandwidth tests): the same bytes back.
+            (LINK_PORT, 0, _) => self.reply(LINK_PORT, 0, data),
+            _ => {}
+        }
+    }
+}
+
+#[async_trait]
+impl ConnectionTrait for SimCrazyflie {
+    async fn wait_close(&self) -> String {
+        let mut status = self.status.subscribe();
+        loop {
+            if let Some(reason) = status.borrow_and_update().clone() {
+                return reason;
+            }
+            if status.changed().await.is_err() {
+                return "simulated Crazyflie gone".into();
+            }
+        }
+    }
+
+    async fn close(&self) {
+        close_with(&self.status, "closed by the client");
+    }
+
+    async fn status(&self) -> ConnectionStatus {
+        match self.closed_reason() {
+            Some(reason) => ConnectionStatus::Disconnected(reason),
+            None => ConnectionStatus::Connected,
+        }
+    }
+
+    async fn wait_disconnect(&self) {
+        self.wait_close().await;
+    }
+
+    async fn send_packet(&self, packet: Packet) -> crazyflie_link::error::Result<()> {
+        if self.closed_reason().is_some() {
+            return Err(crazyflie_link::Error::Timeout);
+        }
+        self.shared.handle(packet);
+        Ok(())
+    }
+
+    async fn recv_packet(&self) -> crazyflie_link::error::Result<Packet> {
+        let mut downlink = self.downlink.lock().await;
+        let mut status = self.status.subscribe();
+        tokio::select! {
+            packet = downlink.recv() => packet.ok_or(crazyflie_link::Error::Timeout),
+            _ = status.wait_for(|s| s.is_some()) => Err(crazyflie_link::Error::Timeout),
+        }
+    }
+
+    async fn link_statistics(&self) -> Option<RadioLinkStatistics> {
+        let up = self.shared.lock().link_up;
+        Some(RadioLinkStatistics { link_quality: if up { 1.0 } else { 0.0 }, ..Default::default() })
+    }
+}

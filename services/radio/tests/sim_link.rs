@@ -1,0 +1,197 @@
+//! The radio path through the real crazyflie-lib code against the link-level
+//! simulated Crazyflie: connect, absolute-yaw mode, log blocks, the 200 Hz
+//! setpoint stream (unlock first, layout and signs), external poses at the
+//! mocap rate, stop packets, emergency stop.
+
+use std::time::{Duration, Instant};
+
+use crazyflie_link::Connection;
+use ipc_types::{monotonic_now_ns, AttitudeSetpoint, Pose, SampleHeader};
+use radio::convert::{external_pose_args, LegacyPacket};
+use radio::service::{self, SetpointGate, TelemetryAssembler};
+use radio::sim_link::{SimCrazyflie, SimHandle, Uplink};
+use sim_plant::plant_file::PlantConfig;
+
+const TIMEOUT: Duration = Duration::from_secs(5);
+
+async fn connected() -> (crazyflie_lib::Crazyflie, SimHandle) {
+    let (sim, handle) = SimCrazyflie::new(&PlantConfig::thesis_default(), 1);
+    let cf = service::connect_link(Connection::new(Box::new(sim)), TIMEOUT).await.expect("connect");
+    (cf, handle)
+}
+
+fn rate_hz(times: &[Instant]) -> f64 {
+    let span = (*times.last().unwrap() - times[0]).as_secs_f64();
+    (times.len() - 1) as f64 / span
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn setpoints_reach_the_link_at_200_hz_with_the_legacy_layout_and_signs() {
+    let (cf, sim) = connected().await;
+    let (info, mut logs) = service::configure(&cf, 10, TIMEOUT).await.expect("configure");
+    assert!(info.firmware.contains("2026.04"), "{}", info.firmware);
+
+    let mut gate = SetpointGate::default();
+    let mut telemetry = TelemetryAssembler::default();
+    let mut published = Vec::new();
+    let mut setpoint_timer = tokio::time::interval(Duration::from_millis(5));
+    let mut mocap_timer = tokio::time::interval(Duration::from_secs_f64(1.0 / 120.0));
+    let (mut poses, mut sequence) = (0u32, 0u64);
+    let start = tokio::time::Instant::now();
+    let (end, controller_dies) = (start + Duration::from_millis(2300), start + Duration::from_secs(2));
+    let (mut newest, mut last_published) = (None, Instant::now());
+    while tokio::time::Instant::now() < end {
+        tokio::select! {
+            _ = setpoint_timer.tick() => {
+                // The controller publishes for 2 s, then dies: the newest setpoint only ages.
+                if tokio::time::Instant::now() < controller_dies {
+                    newest = Some(AttitudeSetpoint {
+                    header: SampleHeader::now(sequence),
+                    roll_rad: 0.1,
+                    pitch_rad: 0.05,
+                    yaw_rad: 0.3,
+                    thrust_pwm: 50000.0,
+                    });
+                    sequence += 1;
+                    last_published = Instant::now();
+                }
+                let decision = gate.tick(monotonic_now_ns(), newest.as_ref());
+                service::send(&cf, decision).await.expect("send");
+            }
+            _ = mocap_timer.tick(), if tokio::time::Instant::now() < controller_dies => {
+                let pose = Pose::new(SampleHeader::now(poses.into()), [0.1, 0.2, 0.3], [1.0, 0.0, 0.0, 0.0], 1, true, 0.004);
+                let (pos, quat) = external_pose_args(&pose);
+                cf.localization.external_pose.send_external_pose(pos, quat).await.expect("pose");
+                poses += 1;
+            }
+            Some(sample) = logs.recv() => {
+                published.extend(telemetry.push(&sample, 1.0));
+            }
+        }
+    }
+    tokio::time::sleep(Duration::from_millis(20)).await;
+
+    let uplink = sim.uplink();
+    assert!(uplink.iter().any(|r| r.packet == Uplink::ParamWrite(0, 1)), "absolute-yaw mode selected");
+    let setpoints: Vec<_> = uplink
+        .iter()
+        .filter_map(|r| match r.packet {
+            Uplink::Setpoint(p) => Some((r.at, p)),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(setpoints[0].1.thrust, 0, "the thrust-unlock zero packet comes first");
+    assert_eq!((setpoints[0].1.roll, setpoints[0].1.pitch, setpoints[0].1.yaw), (0.0, 0.0, 0.0));
+    let flying: Vec<LegacyPacket> = setpoints[1..].iter().map(|(_, p)| *p).collect();
+    for p in &flying {
+        assert!((p.roll - 5.729578).abs() < 1e-4, "roll right down, degrees: {p:?}");
+        assert!((p.pitch + 2.864789).abs() < 1e-4, "nose down travels negated (lib and cflib): {p:?}");
+        assert!((p.yaw - 17.18873).abs() < 1e-3, "absolute yaw, degrees, counter-clockwise: {p:?}");
+        assert_eq!(p.thrust, 50000);
+    }
+    let times: Vec<Instant> = setpoints[1..].iter().map(|(t, _)| *t).collect();
+    let rate = rate_hz(&times);
+    eprintln!("setpoints: {} at {rate:.2} Hz", times.len());
+    assert!((rate - 200.0).abs() <= 5.0, "setpoint rate {rate:.2} Hz");
+
+    let pose_times: Vec<Instant> = uplink
+        .iter()
+        .filter(|r| matches!(r.packet, Uplink::ExternalPose(p, q) if p == [0.1, 0.2, 0.3] && q == [0.0, 0.0, 0.0, 1.0]))
+        .map(|r| r.at)
+        .collect();
+    let pose_rate = rate_hz(&pose_times);
+    eprintln!("external poses: {} at {pose_rate:.2} Hz", pose_times.len());
+    assert!((pose_rate - 120.0).abs() <= 5.0, "external pose rate {pose_rate:.2} Hz");
+
+    let tail: Vec<Uplink> = uplink.iter().rev().take(2).rev().map(|r| r.packet).collect();
+    assert_eq!(tail, [Uplink::Stop, Uplink::NotifySetpointStop(0)], "stop packets at the end, nothing after");
+    let stop_at = uplink.iter().find(|r| r.packet == Uplink::Stop).unwrap().at;
+    // The newest setpoint is resent while it is at most 50 ms old, then the stop.
+    let after_last = stop_at - last_published;
+    eprintln!("stop {after_last:?} after the controller's last setpoint");
+    assert!(after_last <= Duration::from_millis(205), "motors stopped {after_last:?} after the last setpoint");
+    assert!(
+        after_last >= Duration::from_millis(45),
+        "no setpoint older than 50 ms, but not stopped early: {after_last:?}"
+    );
+    assert_eq!(sim.motor_command(), [0; 4], "the motors are off");
+    assert!(sim.thrust_locked(), "notify_setpoint_stop locks the thrust again");
+
+    let telemetry_rate = published.len() as f64 / 2.3;
+    eprintln!("vehicle telemetry: {} samples, {telemetry_rate:.1} Hz", published.len());
+    assert!(telemetry_rate > 90.0, "log blocks at 100 Hz, got {telemetry_rate:.1} Hz");
+    let flying = published.iter().rev().find(|t| t.motor_pwm.iter().all(|&m| m > 20000)).expect("the motors ran");
+    assert!(flying.battery_v > 3.0 && flying.battery_v < 4.3, "{flying:?}");
+    assert!(flying.roll_rad > 0.05 && flying.pitch_rad > 0.02, "airborne, the vehicle leans as commanded: {flying:?}");
+    assert_eq!(published.last().unwrap().motor_pwm, [0; 4], "the telemetry shows the stop");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_emergency_stop_reaches_the_link_within_10_ms_and_stops_the_motors() {
+    let (cf, sim) = connected().await;
+    let unlock = radio::convert::Rpyt::UNLOCK;
+    for _ in 0..40 {
+        cf.commander.setpoint_rpyt(unlock.roll_deg, 0.0, 0.0, 0).await.unwrap();
+        cf.commander.setpoint_rpyt(0.0, 0.0, 0.0, 40000).await.unwrap();
+        tokio::time::sleep(Duration::from_millis(5)).await;
+    }
+    assert!(sim.motor_command().iter().all(|&m| m > 0));
+    let sent = Instant::now();
+    cf.supervisor.send_emergency_stop().await.unwrap();
+    let deadline = sent + Duration::from_millis(10);
+    let arrived = loop {
+        if let Some(r) = sim.uplink().iter().find(|r| r.packet == Uplink::EmergencyStop) {
+            break r.at;
+        }
+        assert!(Instant::now() < deadline + Duration::from_millis(100), "no emergency stop arrived");
+        tokio::time::sleep(Duration::from_micros(200)).await;
+    };
+    eprintln!("emergency stop after {:?}", arrived - sent);
+    assert!(arrived <= deadline, "emergency stop after {:?}", arrived - sent);
+    cf.commander.setpoint_rpyt(0.0, 0.0, 0.0, 40000).await.unwrap();
+    tokio::time::sleep(Duration::from_millis(20)).await;
+    assert_eq!(sim.motor_command(), [0; 4], "the motors stay stopped");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_silent_link_times_out_instead_of_hanging() {
+    let (sim, handle) = SimCrazyflie::new(&PlantConfig::thesis_default(), 1);
+    handle.set_link_up(false);
+    let started = Instant::now();
+    let err = service::connect_link(Connection::new(Box::new(sim)), Duration::from_millis(300)).await.err().unwrap();
+    assert!(matches!(err, service::RadioError::Timeout { .. }), "{err}");
+    assert!(started.elapsed() < Duration::from_secs(1));
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn after_a_link_loss_the_lib_sees_the_disconnect_and_a_new_connection_finds_the_same_vehicle() {
+    let (cf, sim) = connected().await;
+    let (_, _logs) = service::configure(&cf, 10, TIMEOUT).await.expect("configure");
+    tokio::time::sleep(Duration::from_millis(200)).await;
+    let dropped = Instant::now();
+    sim.set_link_up(false);
+    let reason = tokio::time::timeout(Duration::from_secs(3), cf.wait_disconnect()).await.expect("disconnect seen");
+    let seen = dropped.elapsed();
+    eprintln!("link loss seen after {seen:?}: {reason}");
+    assert!(seen >= radio::sim_link::LINK_TIMEOUT && seen < Duration::from_millis(1500), "{seen:?}");
+    assert!(service::send(&cf, service::Outgoing::Stop).await.is_err(), "a lost link refuses packets");
+
+    let before = sim.time_s();
+    sim.set_link_up(true);
+    let cf = service::connect_link(Connection::new(Box::new(sim.connect())), TIMEOUT).await.expect("reconnect");
+    let (_, mut logs) = service::configure(&cf, 10, TIMEOUT).await.expect("configure again");
+    let sample = tokio::time::timeout(Duration::from_secs(1), logs.recv()).await.expect("log data").unwrap();
+    assert!(sample.data.timestamp as f64 / 1000.0 >= before, "the same vehicle, its clock running on");
+    let mut gate = SetpointGate::default();
+    gate.new_link();
+    let sp = AttitudeSetpoint {
+        header: SampleHeader::now(0),
+        roll_rad: 0.0,
+        pitch_rad: 0.0,
+        yaw_rad: 0.0,
+        thrust_pwm: 30000.0,
+    };
+    let decision = gate.tick(monotonic_now_ns(), Some(&sp));
+    assert!(matches!(decision, service::Outgoing::UnlockThen(_)), "a new link unlocks first");
+    service::send(&cf, decision).await.unwrap();
+}
