@@ -30,6 +30,7 @@
 //! both are reported in the flight's notes (see
 //! [`crate::dataset::split_segments`]).
 
+use crate::file_io::FileIoError;
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -59,22 +60,9 @@ const MIN_QUATERNION_NORM: f64 = 1e-6;
 /// A log that could not be read or written.
 #[derive(Debug, thiserror::Error)]
 pub enum LogError {
-    /// The file could not be opened or read.
-    #[error("{file}: cannot read: {source}")]
-    Read {
-        /// The file.
-        file: PathBuf,
-        /// The I/O error.
-        source: std::io::Error,
-    },
-    /// The file could not be written.
-    #[error("{file}: cannot write: {source}")]
-    Write {
-        /// The file.
-        file: PathBuf,
-        /// The I/O error.
-        source: std::io::Error,
-    },
+    /// A file could not be read or written.
+    #[error(transparent)]
+    Io(#[from] crate::file_io::FileIoError),
     /// The text is not CSV (e.g. a row with another number of fields).
     #[error("{file}: line {line}: {reason}")]
     Syntax {
@@ -144,7 +132,7 @@ struct Layout {
 pub fn read_csv_log(path: &Path, map: Option<&ColumnMap>) -> Result<Flight, LogError> {
     let identity = ColumnMap::default();
     let map = map.unwrap_or(&identity);
-    let file = File::open(path).map_err(|source| LogError::Read { file: path.to_path_buf(), source })?;
+    let file = File::open(path).map_err(FileIoError::read(path))?;
     let mut reader = ReaderBuilder::new().comment(Some(b'#')).trim(Trim::All).from_reader(file);
     let headers = reader.headers().map_err(|e| csv_error(path, e))?.clone();
     let layout = locate(&headers, map, path)?;
@@ -193,7 +181,7 @@ pub fn gap_threshold_s(samples: &[LogSample]) -> f64 {
 fn csv_error(path: &Path, error: csv::Error) -> LogError {
     let line = error.position().map_or(0, |p| p.line());
     match error.into_kind() {
-        csv::ErrorKind::Io(source) => LogError::Read { file: path.to_path_buf(), source },
+        csv::ErrorKind::Io(source) => FileIoError::read(path)(source).into(),
         csv::ErrorKind::UnequalLengths { expected_len, len, .. } => LogError::Syntax {
             file: path.to_path_buf(),
             line,
@@ -291,7 +279,7 @@ pub struct CsvLogWriter {
 impl CsvLogWriter {
     /// Creates `path` with `comments` (one `# ` line each) and the header.
     pub fn create(path: &Path, comments: &[String]) -> Result<Self, LogError> {
-        let file = File::create(path).map_err(|source| LogError::Write { file: path.to_path_buf(), source })?;
+        let file = File::create(path).map_err(FileIoError::write(path))?;
         let mut writer = Self { path: path.to_path_buf(), out: BufWriter::new(file) };
         for comment in comments {
             writer.put(format_args!("# {comment}\n"))?;
@@ -314,11 +302,11 @@ impl CsvLogWriter {
 
     /// Flushes the file.
     pub fn finish(mut self) -> Result<(), LogError> {
-        self.out.flush().map_err(|source| LogError::Write { file: self.path.clone(), source })
+        self.out.flush().map_err(|e| FileIoError::write(&self.path)(e).into())
     }
 
     fn put(&mut self, text: std::fmt::Arguments) -> Result<(), LogError> {
-        self.out.write_fmt(text).map_err(|source| LogError::Write { file: self.path.clone(), source })
+        self.out.write_fmt(text).map_err(|e| FileIoError::write(&self.path)(e).into())
     }
 }
 

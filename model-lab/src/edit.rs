@@ -3,6 +3,7 @@
 //! `toml_edit`, not rewritten), and records the new model version with its
 //! held-out error in the history beside the model.
 
+use crate::file_io::FileIoError;
 use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
@@ -51,8 +52,7 @@ pub struct RankedCandidate {
 impl Diagnosis {
     /// Reads a diagnosis JSON file.
     pub fn load(file: &Path) -> Result<Self, EditError> {
-        let text =
-            std::fs::read_to_string(file).map_err(|source| EditError::Read { file: file.to_path_buf(), source })?;
+        let text = std::fs::read_to_string(file).map_err(FileIoError::read(file))?;
         serde_json::from_str(&text).map_err(|e| EditError::Diagnosis {
             file: file.to_path_buf(),
             reason: format!("line {}, column {}: {e}", e.line(), e.column()),
@@ -74,22 +74,9 @@ pub enum EditError {
     /// The model file is not valid (before the edit).
     #[error(transparent)]
     Model(#[from] ConfigError),
-    /// A file could not be read.
-    #[error("{file}: cannot read: {source}")]
-    Read {
-        /// The file.
-        file: PathBuf,
-        /// The I/O error.
-        source: std::io::Error,
-    },
-    /// The model file could not be written.
-    #[error("{file}: cannot write: {source}")]
-    Write {
-        /// The file.
-        file: PathBuf,
-        /// The I/O error.
-        source: std::io::Error,
-    },
+    /// A file could not be read or written.
+    #[error(transparent)]
+    Io(#[from] crate::file_io::FileIoError),
     /// The model already has an effect with that id.
     #[error("{file}: the model already has a `{id}` effect ({existing}); edit or remove it by hand instead")]
     Duplicate {
@@ -142,8 +129,7 @@ pub struct AddOutcome {
 /// already has. The edited file is re-loaded to prove it valid; if it is not,
 /// the original text is restored. Returns the edited model.
 pub fn add_effect(model_path: &Path, effect: &toml::Table, comment: Option<&str>) -> Result<Model, EditError> {
-    let text = std::fs::read_to_string(model_path)
-        .map_err(|source| EditError::Read { file: model_path.to_path_buf(), source })?;
+    let text = std::fs::read_to_string(model_path).map_err(FileIoError::read(model_path))?;
     let model = Model::from_toml(&text, model_path)?;
     let parsed = parse_effect(model_path, effect)?;
     if let Some(existing) = model.effects.iter().find(|e| e.id() == parsed.id()) {
@@ -155,8 +141,7 @@ pub fn add_effect(model_path: &Path, effect: &toml::Table, comment: Option<&str>
     }
     let edited = append_effect_table(&text, model_path, effect, comment)?;
     let write = |contents: &str| {
-        std::fs::write(model_path, contents)
-            .map_err(|source| EditError::Write { file: model_path.to_path_buf(), source })
+        std::fs::write(model_path, contents).map_err(|e| EditError::from(FileIoError::write(model_path)(e)))
     };
     write(&edited)?;
     match Model::load(model_path) {
@@ -198,8 +183,7 @@ pub fn add_from_diagnosis(
         }
     })?;
     let table = candidate_table(diagnosis_path, index, candidate)?;
-    let before_text = std::fs::read_to_string(model_path)
-        .map_err(|source| EditError::Read { file: model_path.to_path_buf(), source })?;
+    let before_text = std::fs::read_to_string(model_path).map_err(FileIoError::read(model_path))?;
     let before = Model::from_toml(&before_text, model_path)?;
     let comment = format!(
         "added by `flightstack model add` from {}: held-out force RMSE {:.5} -> {:.5} N ({:.1} % less)",
@@ -213,8 +197,7 @@ pub fn add_from_diagnosis(
     let history = match record_history(model_path, diagnosis_path, &diagnosis, candidate, &before, &model, &added) {
         Ok(history) => history,
         Err(e) => {
-            std::fs::write(model_path, &before_text)
-                .map_err(|source| EditError::Write { file: model_path.to_path_buf(), source })?;
+            std::fs::write(model_path, &before_text).map_err(|e| EditError::from(FileIoError::write(model_path)(e)))?;
             return Err(e);
         }
     };

@@ -13,6 +13,7 @@ pub mod diagnose;
 pub mod edit;
 pub mod evaluate;
 pub mod features;
+pub mod file_io;
 pub mod fit;
 pub mod ground_contact;
 pub mod history;

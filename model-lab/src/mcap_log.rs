@@ -11,6 +11,7 @@
 //! in the flight's notes; the rest is split into segments at gaps as CSV
 //! logs are ([`crate::csv_log`]).
 
+use crate::file_io::FileIoError;
 use std::collections::BTreeSet;
 use std::path::Path;
 
@@ -33,7 +34,7 @@ struct Streams {
 
 /// Reads one flight from a flightstack MCAP recording of a single vehicle.
 pub fn read_mcap_log(path: &Path) -> Result<Flight, LogError> {
-    let bytes = std::fs::read(path).map_err(|source| LogError::Read { file: path.to_path_buf(), source })?;
+    let bytes = std::fs::read(path).map_err(FileIoError::read(path))?;
     let streams = read_streams(path, &bytes)?;
     if streams.vehicles.len() > 1 {
         let names: Vec<&str> = streams.vehicles.iter().map(String::as_str).collect();
