@@ -20,9 +20,8 @@ use sim_plant::plant_file::PlantConfig;
 #[derive(Debug, Parser)]
 #[command(version, about)]
 struct Args {
-    /// Vehicle whose streams this controller reads and writes.
-    #[arg(long, default_value = "cf1")]
-    vehicle: String,
+    #[command(flatten)]
+    vehicle: runtime::VehicleArg,
     /// Altitude law: pid, mrac-linear or mrac-rbf.
     #[arg(long, default_value = "mrac-rbf")]
     controller: String,
@@ -50,10 +49,10 @@ fn main() -> anyhow::Result<()> {
     };
     let ground_z = plant.floor_z_m + plant.vehicle.geometry.contact_offset_m;
     let node = node_with_prefix("controller", None)?;
-    let poses = open_subscriber::<Pose>(&node, &args.vehicle)?;
-    let commands = open_subscriber::<PositionCommand>(&node, &args.vehicle)?;
-    let setpoints = open_publisher::<AttitudeSetpoint>(&node, &args.vehicle)?;
-    let telemetry = open_publisher::<ControllerTelemetry>(&node, &args.vehicle)?;
+    let poses = open_subscriber::<Pose>(&node, &args.vehicle.name)?;
+    let commands = open_subscriber::<PositionCommand>(&node, &args.vehicle.name)?;
+    let setpoints = open_publisher::<AttitudeSetpoint>(&node, &args.vehicle.name)?;
+    let telemetry = open_publisher::<ControllerTelemetry>(&node, &args.vehicle.name)?;
     let mut law = PositionController::new(config.clone(), choice, &plant.vehicle, ground_z);
     tracing::info!(controller = choice.name(), rate_hz = config.rate_hz, "controlling");
 

@@ -15,9 +15,8 @@ use mocap::{decode_frame, socket};
 #[derive(Debug, Parser)]
 #[command(version, about)]
 struct Args {
-    /// Vehicle whose `<vehicle>/pose` this process publishes.
-    #[arg(long, default_value = "cf1")]
-    vehicle: String,
+    #[command(flatten)]
+    vehicle: runtime::VehicleArg,
     /// Motive's streaming id of the vehicle's rigid body.
     #[arg(long, default_value_t = 1)]
     rigid_body_id: i32,
@@ -47,7 +46,7 @@ fn main() -> anyhow::Result<()> {
     let args = Args::parse();
     let version = parse_version(&args.natnet_version)?;
     let node = node_with_prefix("mocap", None)?;
-    let publisher = open_publisher::<Pose>(&node, &args.vehicle)?;
+    let publisher = open_publisher::<Pose>(&node, &args.vehicle.name)?;
     let socket = socket::open(args.listen, args.multicast, args.interface)
         .with_context(|| format!("open the NatNet socket on {}", args.listen))?;
     tracing::info!(listen = %args.listen, server = %args.server, rigid_body = args.rigid_body_id, "receiving NatNet");

@@ -31,9 +31,8 @@ use sim_plant::plant_file::PlantConfig;
 #[derive(Debug, Parser)]
 #[command(version, about)]
 struct Args {
-    /// Vehicle whose streams this link serves.
-    #[arg(long, default_value = "cf1")]
-    vehicle: String,
+    #[command(flatten)]
+    vehicle: runtime::VehicleArg,
     /// Crazyflie URI (`radio://0/80/2M/E7E7E7E7E7`), or `sim://` for the link-level simulated Crazyflie.
     #[arg(long, default_value = "radio://0/80/2M/E7E7E7E7E7")]
     uri: String,
@@ -176,10 +175,10 @@ async fn run(args: &Args) -> anyhow::Result<()> {
         if bus_node.is_none() {
             let node = node_with_prefix("radio", None)?;
             let bus = Bus {
-                setpoints: open_subscriber::<AttitudeSetpoint>(&node, &args.vehicle)?,
-                poses: open_subscriber::<Pose>(&node, &args.vehicle)?,
-                events: open_subscriber::<FlightEvent>(&node, &args.vehicle)?,
-                telemetry: open_publisher::<VehicleTelemetry>(&node, &args.vehicle)?,
+                setpoints: open_subscriber::<AttitudeSetpoint>(&node, &args.vehicle.name)?,
+                poses: open_subscriber::<Pose>(&node, &args.vehicle.name)?,
+                events: open_subscriber::<FlightEvent>(&node, &args.vehicle.name)?,
+                telemetry: open_publisher::<VehicleTelemetry>(&node, &args.vehicle.name)?,
             };
             bus_node = Some((node, bus));
         }

@@ -9,6 +9,15 @@ pub mod shutdown;
 
 pub use deadline::{DeadlineTimer, Tick};
 
+/// The `--vehicle NAME` option every process takes: whose `<vehicle>/...`
+/// streams it reads and writes.
+#[derive(Debug, Clone, clap::Args)]
+pub struct VehicleArg {
+    /// Vehicle whose `<vehicle>/...` streams this process reads and writes.
+    #[arg(long = "vehicle", default_value = "cf1")]
+    pub name: String,
+}
+
 /// The log filter without `$RUST_LOG`: info, and iceoryx2's own messages from
 /// errors up (otherwise every process warns that it found no iceoryx2 config file).
 pub const DEFAULT_LOG_FILTER: &str = "info,iceoryx2_bb_loggers=error";

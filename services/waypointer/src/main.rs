@@ -19,9 +19,8 @@ use waypointer::{Mission, MissionRunner, StartPose};
 #[derive(Debug, Parser)]
 #[command(version, about)]
 struct Args {
-    /// Vehicle whose position commands this process publishes.
-    #[arg(long, default_value = "cf1")]
-    vehicle: String,
+    #[command(flatten)]
+    vehicle: runtime::VehicleArg,
     /// The mission file.
     #[arg(long)]
     mission: PathBuf,
@@ -43,9 +42,9 @@ fn main() -> anyhow::Result<()> {
     anyhow::ensure!(args.rate_hz.is_finite() && args.rate_hz > 0.0, "--rate-hz must be above 0");
     let mission = Mission::load(&args.mission)?;
     let node = node_with_prefix("waypointer", None)?;
-    let poses = open_subscriber::<Pose>(&node, &args.vehicle)?;
-    let events = open_subscriber::<FlightEvent>(&node, &args.vehicle)?;
-    let commands = open_publisher::<PositionCommand>(&node, &args.vehicle)?;
+    let poses = open_subscriber::<Pose>(&node, &args.vehicle.name)?;
+    let events = open_subscriber::<FlightEvent>(&node, &args.vehicle.name)?;
+    let commands = open_publisher::<PositionCommand>(&node, &args.vehicle.name)?;
 
     tracing::info!(mission = %args.mission.display(), duration_s = mission.duration_s(), "waiting for the first pose");
     let start = loop {

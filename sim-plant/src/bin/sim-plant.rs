@@ -29,9 +29,8 @@ const STOP_AFTER_NS: u64 = 2_000_000_000;
 #[derive(Debug, Parser)]
 #[command(version, about)]
 struct Args {
-    /// Vehicle whose streams this plant serves.
-    #[arg(long, default_value = "cf1")]
-    vehicle: String,
+    #[command(flatten)]
+    vehicle: runtime::VehicleArg,
     /// Plant file; the embedded thesis plant without it.
     #[arg(long)]
     plant: Option<PathBuf>,
@@ -94,8 +93,8 @@ fn main() -> anyhow::Result<()> {
         args.telemetry_hz
     );
     let node = node_with_prefix("sim-plant", None)?;
-    let setpoints = open_subscriber::<AttitudeSetpoint>(&node, &args.vehicle)?;
-    let telemetry_out = open_publisher::<VehicleTelemetry>(&node, &args.vehicle)?;
+    let setpoints = open_subscriber::<AttitudeSetpoint>(&node, &args.vehicle.name)?;
+    let telemetry_out = open_publisher::<VehicleTelemetry>(&node, &args.vehicle.name)?;
     let socket = UdpSocket::bind(args.natnet_bind).with_context(|| format!("bind {}", args.natnet_bind))?;
     tracing::info!(physics_hz, mocap_hz = plant.mocap.rate_hz, natnet = %args.natnet_target, "simulating in real time");
 
