@@ -8,9 +8,12 @@ pub struct TestDir {
 }
 
 impl TestDir {
-    /// Creates (or empties) `<temp>/model-lab-<name>-<pid>`.
+    /// Creates (or empties) `<temp>/model-lab-<name>-<pid>-<n>`, unique per
+    /// call, so tests sharing a name can run in parallel.
     pub fn new(name: &str) -> Self {
-        let root = std::env::temp_dir().join(format!("model-lab-{name}-{}", std::process::id()));
+        static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+        let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let root = std::env::temp_dir().join(format!("model-lab-{name}-{}-{n}", std::process::id()));
         let _ = std::fs::remove_dir_all(&root);
         std::fs::create_dir_all(&root).expect("create a test directory");
         Self { root }
