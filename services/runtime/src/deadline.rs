@@ -54,8 +54,15 @@ impl DeadlineTimer {
         if now < deadline {
             std::thread::sleep(deadline - now);
         }
-        let woke = Instant::now();
-        let behind = woke.saturating_duration_since(deadline);
+        self.account_wake_up(Instant::now())
+    }
+
+    /// Books a wake-up at `woke` against the next deadline: skips (and counts
+    /// as missed) every deadline already a whole period past, counts the tick
+    /// as late past 0.2 periods. Kept apart from the sleep so the bookkeeping
+    /// is tested on exact instants instead of a shared machine's scheduler.
+    fn account_wake_up(&mut self, woke: Instant) -> Tick {
+        let behind = woke.saturating_duration_since(self.deadline(self.next));
         let period_ns = self.period.as_nanos();
         let skipped = (behind.as_nanos() / period_ns) as u64;
         self.missed += skipped;
@@ -92,29 +99,58 @@ impl DeadlineTimer {
 mod tests {
     use super::*;
 
+    const MS: Duration = Duration::from_millis(1);
+
+    fn timer_at(start: Instant, period: Duration) -> DeadlineTimer {
+        DeadlineTimer { start, period, next: 0, late: 0, missed: 0 }
+    }
+
     #[test]
-    fn holds_the_rate_without_drift() {
-        let mut timer = DeadlineTimer::at_rate_hz(500.0);
+    fn deadlines_are_absolute_so_late_wake_ups_never_drift() {
         let start = Instant::now();
-        let mut last = 0;
-        for _ in 0..250 {
-            last = timer.wait().index;
+        let mut timer = timer_at(start, 2 * MS);
+        // Every wake-up 0.3 ms late: relative sleeps would drift 75 ms over
+        // 250 ticks; absolute deadlines keep tick n at n * 2 ms.
+        for n in 0..250u32 {
+            let tick = timer.account_wake_up(start + 2 * MS * n + MS * 3 / 10);
+            assert_eq!(tick.index, u64::from(n));
+            assert_eq!(tick.lateness_ns, 300_000);
         }
-        let elapsed = start.elapsed().as_secs_f64();
-        // 250 ticks at 2 ms end at deadline 249 = 0.498 s.
-        assert!((0.49..0.56).contains(&elapsed), "{elapsed}");
-        assert_eq!(last + timer.missed_count(), 249);
+        assert_eq!(timer.missed_count(), 0);
+        assert_eq!(timer.late_count(), 0, "0.15 periods late is on time");
+        assert_eq!(timer.deadline(timer.next), start + 500 * MS);
     }
 
     #[test]
     fn a_stall_counts_missed_deadlines_and_skips_them() {
-        let mut timer = DeadlineTimer::at_rate_hz(1000.0);
+        let start = Instant::now();
+        let mut timer = timer_at(start, MS);
+        timer.account_wake_up(start);
+        // Woken 20.4 ms after the start: deadlines 1..=19 are gone, 20 is due.
+        let tick = timer.account_wake_up(start + MS * 204 / 10);
+        assert_eq!(timer.missed_count(), 19);
+        assert_eq!(tick.index, 20);
+        assert_eq!(tick.lateness_ns, 400_000);
+        assert_eq!(timer.late_count(), 1);
+        // The next deadline is 21, not a burst of the skipped ones.
+        assert_eq!(timer.account_wake_up(start + 21 * MS).index, 21);
+    }
+
+    #[test]
+    fn a_wake_up_past_a_fifth_of_a_period_is_late_but_not_missed() {
+        let start = Instant::now();
+        let mut timer = timer_at(start, 5 * MS);
+        let tick = timer.account_wake_up(start + 2 * MS);
+        assert_eq!((tick.index, timer.late_count(), timer.missed_count()), (0, 1, 0));
+    }
+
+    #[test]
+    fn wait_sleeps_until_the_deadline() {
+        let mut timer = DeadlineTimer::at_rate_hz(200.0);
         timer.wait();
-        std::thread::sleep(Duration::from_millis(20));
         let tick = timer.wait();
-        assert!(timer.missed_count() >= 18, "{}", timer.missed_count());
-        assert_eq!(tick.index, 1 + timer.missed_count());
-        assert!(timer.late_count() >= 1);
-        assert!(tick.lateness_ns < 1_000_000);
+        // Lower bound only: a busy machine may wake us late, never early.
+        assert!(Instant::now() >= timer.deadline(tick.index));
+        assert_eq!(timer.deadline(tick.index), timer.start + timer.period * tick.index as u32);
     }
 }
