@@ -100,7 +100,7 @@ pub fn yaw_rate_field(yaw_rate_radps: f32) -> f32 {
 }
 
 /// The legacy setpoint as it travels: the CRTP payload's four fields.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct LegacyPacket {
     /// Roll, degrees.
     pub roll: f32,

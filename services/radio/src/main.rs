@@ -16,6 +16,7 @@ use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::time::Duration;
 
+use anyhow::Context;
 use clap::Parser;
 use crazyflie_link::Connection;
 use ipc_types::{
@@ -23,6 +24,7 @@ use ipc_types::{
     FlightEventKind, Pose, VehicleTelemetry,
 };
 use radio::convert::external_pose_args;
+use radio::downlink::DownlinkWatch;
 use radio::service::{self, Outgoing, SetpointGate, TelemetryAssembler, SETPOINT_RATE_HZ};
 use radio::sim_link::{NatNetOut, SimCrazyflie};
 use sim_plant::plant_file::PlantConfig;
@@ -61,6 +63,11 @@ struct Args {
     /// ... for this long, s.
     #[arg(long, default_value_t = 1.0)]
     sim_drop_link_for_s: f64,
+    /// `sim://` only: write every packet the simulated Crazyflie receives to
+    /// this file, one JSON object per line (hand-off and arrival times, ns
+    /// CLOCK_MONOTONIC, and the decoded packet).
+    #[arg(long)]
+    sim_uplink_log: Option<PathBuf>,
 }
 
 fn main() -> anyhow::Result<()> {
@@ -92,6 +99,8 @@ struct Counters {
     poses: u64,
     late_ticks: u64,
     missed_ticks: u64,
+    /// Ticks with nothing handed over because the link was stalled.
+    held_back_ticks: u64,
     reconnects: u64,
 }
 
@@ -123,6 +132,10 @@ async fn run(args: &Args) -> anyhow::Result<()> {
         Some((link, handle)) => (Some(link), Some(handle)),
         None => (None, None),
     };
+    if let (Some(handle), Some(path)) = (&sim_handle, &args.sim_uplink_log) {
+        let file = std::fs::File::create(path).with_context(|| format!("uplink log {}", path.display()))?;
+        handle.log_uplink_to(file);
+    }
     if let (Some(handle), Some(at_s)) = (sim_handle.clone(), args.sim_drop_link_at_s) {
         let for_s = args.sim_drop_link_for_s;
         tokio::spawn(async move {
@@ -211,6 +224,7 @@ async fn run(args: &Args) -> anyhow::Result<()> {
         sent_poses = counters.poses,
         late_ticks = counters.late_ticks,
         missed_ticks = counters.missed_ticks,
+        held_back_ticks = counters.held_back_ticks,
         reconnects = counters.reconnects,
         "stopped"
     );
@@ -235,6 +249,8 @@ async fn session(
     let mut stats_timer = tokio::time::interval(Duration::from_secs(1));
     let (mut link_quality, mut reported_battery) = (1.0f32, false);
     let mut last_index = None;
+    let mut downlink = DownlinkWatch::new(args.log_period_ms, monotonic_now_ns());
+    let mut stalled = false;
     let disconnected = cf.wait_disconnect();
     tokio::pin!(disconnected);
     while !runtime::shutdown::requested() {
@@ -258,12 +274,29 @@ async fn session(
                     }
                     tracing::warn!("emergency stop sent; the Crazyflie stays locked until it is restarted");
                 }
+                let now_ns = monotonic_now_ns();
+                if downlink.stalled(now_ns) != stalled {
+                    stalled = !stalled;
+                    if stalled {
+                        tracing::warn!(
+                            "no log block for {} ms: link stalled, holding setpoints and poses back",
+                            downlink.stall_after_ns() / 1_000_000
+                        );
+                    } else {
+                        tracing::info!("log blocks again: link back, fresh setpoints only");
+                    }
+                }
                 let mut tracked = Vec::new();
                 bus.poses.drain(|p| {
                     if p.tracking_valid == 1 && (args.rigid_body_id == 0 || p.rigid_body_id == args.rigid_body_id) {
                         tracked.push(p);
                     }
                 })?;
+                if stalled {
+                    // Anything handed over now would wait in the link's queue and arrive stale.
+                    counters.held_back_ticks += 1;
+                    continue;
+                }
                 for pose in &tracked {
                     let (pos, quat) = external_pose_args(pose);
                     if let Err(e) = cf.localization.external_pose.send_external_pose(pos, quat).await {
@@ -274,7 +307,7 @@ async fn session(
                 if let Some(sp) = bus.setpoints.latest()? {
                     newest = Some(sp);
                 }
-                let decision = gate.tick(monotonic_now_ns(), newest.as_ref());
+                let decision = gate.tick(now_ns, newest.as_ref());
                 match decision {
                     Outgoing::Stop => tracing::warn!(
                         "setpoints stopped (none newer than 50 ms): stop setpoint and notify_setpoint_stop sent"
@@ -288,6 +321,7 @@ async fn session(
                 }
             }
             Some(sample) = logs.recv() => {
+                downlink.heard(monotonic_now_ns());
                 if let Some(sample) = telemetry.push(&sample, link_quality) {
                     if let Err(e) = bus.telemetry.publish(sample) {
                         tracing::warn!("vehicle telemetry not published: {e}");

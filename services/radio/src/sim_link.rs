@@ -14,10 +14,17 @@
 //! `flightmode.stabModeYaw`), the commander watchdog (level after 500 ms,
 //! stop after 2 s), stop and notify-stop packets, external poses, supervisor
 //! and localization emergency stops, parameter writes, and streams the log
-//! blocks it is asked for. Every packet that arrives is also kept, with its
-//! arrival time, for tests ([`SimHandle::uplink`]).
+//! blocks it is asked for. Every packet that arrives is also kept, with the
+//! time it was handed to the link and the time it arrived, for tests
+//! ([`SimHandle::uplink`]) and as JSON lines ([`SimHandle::log_uplink_to`]).
+//!
+//! A radio link that goes down loses nothing at once: like the Crazyradio,
+//! which resends a packet until it is acknowledged while crazyflie-link's
+//! queue grows behind it, the packets wait and arrive late when the link
+//! returns, unless the connection timed out first ([`LINK_TIMEOUT`]).
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, VecDeque};
+use std::io::{LineWriter, Write};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
@@ -111,7 +118,8 @@ impl NatNetOut {
 }
 
 /// One packet the simulated Crazyflie received, as decoded.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum Uplink {
     /// A legacy RPYT setpoint (CRTP port 3), the wire fields.
     Setpoint(LegacyPacket),
@@ -132,8 +140,20 @@ pub enum Uplink {
 pub struct Received {
     /// Arrival time.
     pub at: Instant,
+    /// When the lib handed it to the link, ns, CLOCK_MONOTONIC (as bus timestamps).
+    pub handed_ns: u64,
+    /// When it arrived, ns, CLOCK_MONOTONIC.
+    pub arrived_ns: u64,
     /// What arrived.
     pub packet: Uplink,
+}
+
+/// One line of the uplink log: a [`Received`] without the `Instant`.
+#[derive(serde::Serialize)]
+struct UplinkLine {
+    handed_ns: u64,
+    arrived_ns: u64,
+    packet: Uplink,
 }
 
 struct LogBlock {
@@ -157,8 +177,11 @@ struct State {
     last_setpoint: Option<Instant>,
     blocks: BTreeMap<u8, LogBlock>,
     received: Vec<Received>,
+    uplink_log: Option<LineWriter<std::fs::File>>,
     link_up: bool,
     link_down_since: Option<Instant>,
+    /// Packets handed to the link while it was down, with their hand-off time, ns.
+    held: VecDeque<(u64, Packet)>,
     natnet: Option<NatNetOut>,
 }
 
@@ -196,6 +219,7 @@ impl Shared {
         let status = Arc::new(watch::channel(None).0);
         let old = std::mem::replace(&mut *self.link(), LinkEnd { downlink: tx, status: status.clone() });
         close_with(&old.status, "replaced by a new connection");
+        self.lock().held.clear();
         SimCrazyflie { shared: self.clone(), status, downlink: tokio::sync::Mutex::new(rx) }
     }
 }
@@ -249,12 +273,31 @@ impl SimHandle {
         self.0.lock().thrust_locked
     }
 
-    /// Take the radio link down (every packet lost both ways; after
-    /// [`LINK_TIMEOUT`] the connection closes) or bring it back.
+    /// Take the radio link down (nothing comes down; what the lib hands to
+    /// the link waits, as the Crazyradio's resends; after [`LINK_TIMEOUT`] the
+    /// connection closes and the waiting packets are gone) or bring it back
+    /// (the waiting packets arrive, late).
     pub fn set_link_up(&self, up: bool) {
-        let mut s = self.0.lock();
-        s.link_up = up;
-        s.link_down_since = if up { None } else { s.link_down_since.or(Some(Instant::now())) };
+        let held = {
+            let mut s = self.0.lock();
+            s.link_up = up;
+            s.link_down_since = if up { None } else { s.link_down_since.or(Some(Instant::now())) };
+            if up {
+                std::mem::take(&mut s.held)
+            } else {
+                VecDeque::new()
+            }
+        };
+        for (handed_ns, packet) in held {
+            self.0.handle(packet, handed_ns);
+        }
+    }
+
+    /// Also write every packet that arrives from now on to `file`, one JSON
+    /// object per line: `handed_ns`, `arrived_ns` (CLOCK_MONOTONIC) and the
+    /// decoded `packet`.
+    pub fn log_uplink_to(&self, file: std::fs::File) {
+        self.0.lock().uplink_log = Some(LineWriter::new(file));
     }
 
     /// Open a new connection to the same simulated vehicle (a reconnect).
@@ -287,8 +330,10 @@ impl SimCrazyflie {
             last_setpoint: None,
             blocks: BTreeMap::new(),
             received: Vec::new(),
+            uplink_log: None,
             link_up: true,
             link_down_since: None,
+            held: VecDeque::new(),
             natnet,
         };
         let (tx, _) = mpsc::unbounded_channel();
@@ -319,6 +364,7 @@ async fn run_physics(vehicle: std::sync::Weak<Shared>) {
             if s.link_down_since.is_some_and(|since| now - since > LINK_TIMEOUT) {
                 let link = shared.link();
                 close_with(&link.status, "radio link timeout");
+                s.held.clear();
             }
             let due = (now - s.start).as_nanos() as u64 * u64::from(s.physics_hz) / 1_000_000_000;
             let command = s.commanded(now);
@@ -441,15 +487,36 @@ fn toc_info(len: usize, crc: u32) -> Vec<u8> {
 }
 
 impl Shared {
-    /// Handle one packet from the lib, as the firmware would.
-    fn handle(&self, packet: Packet) {
-        let (port, channel, data) = (packet.get_port(), packet.get_channel(), packet.get_data().clone());
-        let now = Instant::now();
-        let mut s = self.lock();
-        if !s.link_up {
-            return;
+    /// A packet the lib hands to the link at `handed_ns`: it arrives now, or
+    /// waits while the link is down.
+    fn send(&self, packet: Packet, handed_ns: u64) {
+        {
+            let mut s = self.lock();
+            if !s.link_up {
+                s.held.push_back((handed_ns, packet));
+                return;
+            }
         }
-        let record = |s: &mut State, packet: Uplink| s.received.push(Received { at: now, packet });
+        self.handle(packet, handed_ns);
+    }
+
+    /// Handle one packet from the lib, as the firmware would.
+    fn handle(&self, packet: Packet, handed_ns: u64) {
+        let (port, channel, data) = (packet.get_port(), packet.get_channel(), packet.get_data().clone());
+        let (now, arrived_ns) = (Instant::now(), monotonic_now_ns());
+        let mut s = self.lock();
+        let record = |s: &mut State, packet: Uplink| {
+            let received = Received { at: now, handed_ns, arrived_ns, packet };
+            if let Some(log) = s.uplink_log.as_mut() {
+                let line = serde_json::to_string(&UplinkLine { handed_ns, arrived_ns, packet })
+                    .expect("an uplink record serializes");
+                if let Err(e) = writeln!(log, "{line}") {
+                    tracing::warn!("uplink log not written: {e}");
+                    s.uplink_log = None;
+                }
+            }
+            s.received.push(received);
+        };
         match (port, channel, data.first().copied()) {
             (PLATFORM_PORT, 1, Some(0)) => self.reply(PLATFORM_PORT, 1, vec![0, PROTOCOL_VERSION]),
             (PLATFORM_PORT, 1, Some(1)) => {
@@ -623,7 +690,7 @@ impl ConnectionTrait for SimCrazyflie {
         if self.closed_reason().is_some() {
             return Err(crazyflie_link::Error::Timeout);
         }
-        self.shared.handle(packet);
+        self.shared.send(packet, monotonic_now_ns());
         Ok(())
     }
 
