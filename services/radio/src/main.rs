@@ -216,6 +216,8 @@ async fn run(args: &Args) -> anyhow::Result<()> {
             }
             SessionEnd::LinkLost(reason) => {
                 tracing::warn!("link lost ({reason}); reconnecting, no setpoint is sent meanwhile");
+                // Closing drops whatever crazyflie-link still queues for the old link.
+                let _ = tokio::time::timeout(Duration::from_millis(500), cf.disconnect()).await;
             }
         }
     }
@@ -275,6 +277,10 @@ async fn session(
                     tracing::warn!("emergency stop sent; the Crazyflie stays locked until it is restarted");
                 }
                 let now_ns = monotonic_now_ns();
+                if downlink.lost(now_ns) {
+                    let silent_ms = downlink.lost_after_ns() / 1_000_000;
+                    return Ok(SessionEnd::LinkLost(format!("no log block for {silent_ms} ms")));
+                }
                 if downlink.stalled(now_ns) != stalled {
                     stalled = !stalled;
                     if stalled {

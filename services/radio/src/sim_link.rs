@@ -118,7 +118,7 @@ impl NatNetOut {
 }
 
 /// One packet the simulated Crazyflie received, as decoded.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Uplink {
     /// A legacy RPYT setpoint (CRTP port 3), the wire fields.
@@ -148,12 +148,15 @@ pub struct Received {
     pub packet: Uplink,
 }
 
-/// One line of the uplink log: a [`Received`] without the `Instant`.
-#[derive(serde::Serialize)]
-struct UplinkLine {
-    handed_ns: u64,
-    arrived_ns: u64,
-    packet: Uplink,
+/// One line of the uplink log ([`SimHandle::log_uplink_to`]): a [`Received`] without the `Instant`.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct UplinkRecord {
+    /// When the lib handed the packet to the link, ns, CLOCK_MONOTONIC.
+    pub handed_ns: u64,
+    /// When it arrived, ns, CLOCK_MONOTONIC.
+    pub arrived_ns: u64,
+    /// What arrived.
+    pub packet: Uplink,
 }
 
 struct LogBlock {
@@ -508,7 +511,7 @@ impl Shared {
         let record = |s: &mut State, packet: Uplink| {
             let received = Received { at: now, handed_ns, arrived_ns, packet };
             if let Some(log) = s.uplink_log.as_mut() {
-                let line = serde_json::to_string(&UplinkLine { handed_ns, arrived_ns, packet })
+                let line = serde_json::to_string(&UplinkRecord { handed_ns, arrived_ns, packet })
                     .expect("an uplink record serializes");
                 if let Err(e) = writeln!(log, "{line}") {
                     tracing::warn!("uplink log not written: {e}");
@@ -673,6 +676,10 @@ impl ConnectionTrait for SimCrazyflie {
 
     async fn close(&self) {
         close_with(&self.status, "closed by the client");
+        // What waited for the link goes with the connection (unless a newer one holds the link).
+        if Arc::ptr_eq(&self.shared.link().status, &self.status) {
+            self.shared.lock().held.clear();
+        }
     }
 
     async fn status(&self) -> ConnectionStatus {

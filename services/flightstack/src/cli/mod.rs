@@ -1,5 +1,6 @@
 //! Command-line parsing and dispatch.
 
+mod event_cmd;
 mod experiment_cmd;
 mod gains_cmd;
 mod launch_cmd;
@@ -30,6 +31,8 @@ enum Command {
     /// List the live streams, or print their samples as they arrive
     /// (--json lines, --count N), or their rate, age and gaps (--stats).
     Tail(tail_cmd::TailArgs),
+    /// Send a flight event to a running stack: land-now or emergency-stop.
+    Event(event_cmd::EventArgs),
     /// Publish an MCAP recording back onto the bus at its recorded pace (--speed X).
     Replay(replay_cmd::ReplayArgs),
     /// Design the onboard attitude gains (LQR + feedforward, thesis ch. 4.1),
@@ -56,6 +59,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Launch(args) => launch_cmd::run(args),
         Command::Tail(args) => tail_cmd::run(args),
+        Command::Event(args) => event_cmd::run(args),
         Command::Replay(args) => replay_cmd::run(args),
         Command::Gains(args) => gains_cmd::run(args),
         Command::Sim { command } => sim_cmd::run(command),

@@ -1,0 +1,254 @@
+//! The `radio` process flying the link-level simulated Crazyflie (`sim://`)
+//! with the real mocap, controller and waypointer processes, under injected
+//! faults: the radio link down for 1 s, the controller killed, an
+//! emergency stop. What the radio handed to the link is read back from the
+//! simulated Crazyflie's uplink log and matched against the setpoints the
+//! recorder saw on the bus.
+
+#[allow(dead_code)] // not every test binary uses every helper
+mod common;
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use common::{repo, scratch, Bus, Running};
+use ipc_types::{monotonic_now_ns, node_with_prefix, open_subscriber, AttitudeSetpoint, VehicleTelemetry};
+use radio::convert::{rpyt_from_setpoint, LegacyPacket};
+use radio::sim_link::{Uplink, UplinkRecord};
+
+const MS: u64 = 1_000_000;
+/// The radio's setpoint age limit, ns.
+const MAX_AGE_NS: u64 = 50 * MS;
+
+/// The processes of one simulated-radio flight of `deploy/missions/ground-effect-short.toml`.
+struct RadioFlight {
+    radio: Running,
+    controller: Running,
+    others: Vec<Running>,
+    uplink_log: PathBuf,
+    recording: PathBuf,
+}
+
+impl RadioFlight {
+    fn start(bus: &Bus, dir: &Path, radio_faults: &[&str]) -> Self {
+        let root = repo();
+        let plant = root.join("deploy/plants/thesis-ground-effect.toml");
+        let port = common::free_udp_port().to_string();
+        let listen = format!("127.0.0.1:{port}");
+        let (uplink_log, recording) = (dir.join("uplink.jsonl"), dir.join("flight.mcap"));
+        let recorder = Running::spawn(bus.command("recorder").arg("--out").arg(&recording));
+        let mocap = Running::spawn(bus.command("mocap").args(["--listen", &listen, "--server", "127.0.0.1"]));
+        let waypointer = Running::spawn(
+            bus.command("waypointer").arg("--mission").arg(root.join("deploy/missions/ground-effect-short.toml")),
+        );
+        let controller = Running::spawn(
+            bus.command("controller")
+                .args(["--controller", "mrac-rbf", "--controller-config"])
+                .arg(root.join("deploy/controllers/thesis.toml"))
+                .arg("--plant")
+                .arg(&plant),
+        );
+        let radio = Running::spawn(
+            bus.command("radio")
+                .args(["--uri", "sim://", "--natnet-target", &listen, "--rigid-body-id", "1", "--plant"])
+                .arg(&plant)
+                .arg("--sim-uplink-log")
+                .arg(&uplink_log)
+                .args(radio_faults),
+        );
+        Self { radio, controller, others: vec![mocap, waypointer, recorder], uplink_log, recording }
+    }
+
+    /// Ctrl-C to every process and waits until each has ended: the
+    /// controller first (the radio then stops the motors), the radio next
+    /// (its shutdown stop packets), the recorder last, so it has every
+    /// setpoint the radio could have sent.
+    fn stop(mut self) -> (Vec<UplinkRecord>, Vec<AttitudeSetpoint>) {
+        let mut stop = |process: &mut Running| {
+            process.signal(libc::SIGINT);
+            process.0.wait().unwrap()
+        };
+        stop(&mut self.controller);
+        let radio_status = stop(&mut self.radio);
+        assert!(radio_status.success(), "radio: {radio_status}");
+        for process in &mut self.others {
+            stop(process);
+        }
+        (uplink(&self.uplink_log), bus_setpoints(&self.recording))
+    }
+}
+
+fn uplink(file: &Path) -> Vec<UplinkRecord> {
+    std::fs::read_to_string(file)
+        .unwrap()
+        .lines()
+        .enumerate()
+        .map(|(i, line)| serde_json::from_str(line).unwrap_or_else(|e| panic!("{}:{}: {e}", file.display(), i + 1)))
+        .collect()
+}
+
+fn bus_setpoints(recording: &Path) -> Vec<AttitudeSetpoint> {
+    let bytes = std::fs::read(recording).unwrap();
+    mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .filter(|m| m.channel.topic == "/cf1/setpoint")
+        .map(|m| serde_json::from_slice(&m.data).unwrap())
+        .collect()
+}
+
+fn setpoints(uplink: &[UplinkRecord]) -> Vec<(UplinkRecord, LegacyPacket)> {
+    uplink
+        .iter()
+        .filter_map(|r| match r.packet {
+            Uplink::Setpoint(p) => Some((*r, p)),
+            _ => None,
+        })
+        .collect()
+}
+
+/// For every setpoint handed to the link except the zero-thrust unlocks,
+/// its age at hand-off: the newest bus setpoint with the same bytes
+/// published before it. Panics on a setpoint that never was on the bus.
+fn hand_off_ages_ns(uplink: &[UplinkRecord], bus: &[AttitudeSetpoint]) -> Vec<(u64, u64)> {
+    let mut published: HashMap<[u8; 14], Vec<u64>> = HashMap::new();
+    for sp in bus {
+        published
+            .entry(LegacyPacket::from_rpyt(&rpyt_from_setpoint(sp)).to_bytes())
+            .or_default()
+            .push(sp.header.timestamp_ns);
+    }
+    setpoints(uplink)
+        .into_iter()
+        .filter(|(_, p)| *p != LegacyPacket::from_rpyt(&radio::convert::Rpyt::UNLOCK))
+        .map(|(r, p)| {
+            let stamps = published.get(&p.to_bytes()).unwrap_or_else(|| panic!("{p:?} was never on the bus"));
+            let stamp = stamps.iter().filter(|&&t| t <= r.handed_ns).max().expect("published before it was sent");
+            (r.handed_ns, r.handed_ns - stamp)
+        })
+        .collect()
+}
+
+fn airborne(uplink: &[UplinkRecord]) -> bool {
+    let thrusts: Vec<u16> = setpoints(uplink).iter().rev().take(200).map(|(_, p)| p.thrust).collect();
+    thrusts.len() == 200 && thrusts.iter().all(|&t| t > 42000)
+}
+
+/// Waits up to 20 s until the last second of setpoints all lifted.
+fn wait_airborne(flight: &RadioFlight) {
+    for _ in 0..200 {
+        std::thread::sleep(Duration::from_millis(100));
+        if flight.uplink_log.exists() && airborne(&uplink(&flight.uplink_log)) {
+            return;
+        }
+    }
+    panic!("the simulated Crazyflie never took off");
+}
+
+#[test]
+fn a_one_second_link_drop_reconnects_and_never_sends_a_stale_setpoint() {
+    let bus = Bus::new("radiodrop");
+    let dir = scratch("radiodrop");
+    let flight = RadioFlight::start(&bus, &dir, &["--sim-drop-link-at-s", "8", "--sim-drop-link-for-s", "1"]);
+    std::thread::sleep(Duration::from_secs(16));
+    let (uplink, bus) = flight.stop();
+
+    // The outage: nothing arrived for about a second, then the link came back.
+    let arrivals: Vec<u64> = uplink.iter().map(|r| r.arrived_ns).collect();
+    let (gap_at, gap) = arrivals.windows(2).map(|w| (w[0], w[1] - w[0])).max_by_key(|&(_, g)| g).unwrap();
+    eprintln!("longest silence on the uplink: {} ms", gap / MS);
+    assert!(gap > 800 * MS, "the link drop shows as a silence of {} ms", gap / MS);
+    // Reconnected: absolute-yaw mode selected again, then flown on.
+    let yaw_mode_writes = uplink.iter().filter(|r| r.packet == Uplink::ParamWrite(0, 1)).count();
+    assert_eq!(yaw_mode_writes, 2, "one connect, one reconnect");
+    let after: Vec<_> = setpoints(&uplink).into_iter().filter(|(r, _)| r.arrived_ns > gap_at + gap).collect();
+    assert!(after.iter().filter(|(_, p)| p.thrust > 30000).count() > 400, "flying again after the reconnect");
+    assert_eq!(after.first().map(|(_, p)| p.thrust), Some(0), "the reconnect starts with the thrust unlock");
+
+    let ages = hand_off_ages_ns(&uplink, &bus);
+    let oldest = ages.iter().map(|&(_, age)| age).max().unwrap();
+    eprintln!("{} setpoints handed to the link, the oldest {:.1} ms old", ages.len(), oldest as f64 / MS as f64);
+    assert!(ages.len() > 2000);
+    assert!(oldest <= MAX_AGE_NS, "a setpoint {} ms old was sent", oldest / MS);
+    // Nor did any arrive stale: the radio stops handing setpoints over once
+    // the log blocks stop (50 ms), and after 500 ms drops the connection
+    // with whatever waited in the link's queue.
+    let late = setpoints(&uplink).iter().filter(|(r, _)| r.arrived_ns - r.handed_ns > MAX_AGE_NS).count();
+    assert_eq!(late, 0, "{late} setpoints waited out the outage in the link's queue");
+
+    // Shutdown: a stop setpoint and notify_setpoint_stop are the last packets.
+    let tail: Vec<_> = uplink.iter().rev().take(2).map(|r| r.packet).collect();
+    assert_eq!(tail, [Uplink::NotifySetpointStop(0), Uplink::Stop]);
+}
+
+#[test]
+fn a_killed_controller_stops_the_motors_within_200_ms() {
+    let bus = Bus::new("radiokill");
+    let dir = scratch("radiokill");
+    let mut flight = RadioFlight::start(&bus, &dir, &[]);
+    let node = node_with_prefix("radio-kill-test", Some(&bus.prefix)).unwrap();
+    let telemetry = open_subscriber::<VehicleTelemetry>(&node, "cf1").unwrap();
+    wait_airborne(&flight);
+    assert!(telemetry.latest().unwrap().unwrap().motor_pwm.iter().all(|&m| m > 20000), "motors running");
+    flight.controller.0.kill().unwrap();
+    let killed_ns = monotonic_now_ns();
+    std::thread::sleep(Duration::from_millis(400));
+    let motors = telemetry.latest().unwrap().unwrap().motor_pwm;
+    let (uplink, bus) = flight.stop();
+
+    // The last setpoint was published before the kill; the next was due 5 ms later.
+    let expected_ns = killed_ns + 5 * MS;
+    let stop = uplink.iter().find(|r| r.packet == Uplink::Stop && r.arrived_ns > killed_ns).expect("a stop packet");
+    eprintln!("stop packet {:.1} ms after the setpoint due", (stop.arrived_ns as f64 - expected_ns as f64) / 1e6);
+    assert!(stop.arrived_ns <= expected_ns + 200 * MS, "stop after {} ms", (stop.arrived_ns - expected_ns) / MS);
+    let next = uplink.iter().skip_while(|r| r != &stop).nth(1).map(|r| r.packet);
+    assert_eq!(next, Some(Uplink::NotifySetpointStop(0)));
+    assert_eq!(motors, [0; 4], "the telemetry shows the motors stopped");
+    // Until then only fresh setpoints: the last one published before the kill, repeated up to 50 ms.
+    let oldest = hand_off_ages_ns(&uplink, &bus).iter().map(|&(_, age)| age).max().unwrap();
+    assert!(oldest <= MAX_AGE_NS, "a setpoint {} ms old was sent", oldest / MS);
+    let last_handed = setpoints(&uplink).last().unwrap().0.handed_ns;
+    assert!(
+        last_handed <= killed_ns + MAX_AGE_NS,
+        "setpoints went on {} ms after the kill",
+        (last_handed - killed_ns) / MS
+    );
+}
+
+#[test]
+fn an_emergency_stop_event_reaches_the_link_within_10_ms() {
+    let bus = Bus::new("radioestop");
+    let dir = scratch("radioestop");
+    let flight = RadioFlight::start(&bus, &dir, &[]);
+    wait_airborne(&flight);
+    let event = bus.command("flightstack").args(["event", "emergency-stop"]).output().unwrap();
+    assert!(event.status.success(), "{}", String::from_utf8_lossy(&event.stderr));
+    let said = String::from_utf8(event.stdout).unwrap();
+    let sent_ns: u64 = said.split_whitespace().rev().nth(1).and_then(|n| n.parse().ok()).expect(&said);
+    std::thread::sleep(Duration::from_millis(200));
+    let (uplink, _) = flight.stop();
+
+    let stop = uplink.iter().find(|r| r.packet == Uplink::EmergencyStop).expect("an emergency stop on the link");
+    let latency_ms = (stop.arrived_ns - sent_ns) as f64 / 1e6;
+    eprintln!("emergency stop on the link {latency_ms:.2} ms after the event");
+    assert!(latency_ms <= 10.0, "emergency stop after {latency_ms:.2} ms");
+    let after: Vec<_> = uplink.iter().filter(|r| r.arrived_ns > stop.arrived_ns).map(|r| r.packet).collect();
+    assert!(!after.iter().any(|p| matches!(p, Uplink::Setpoint(_))), "no setpoint after the emergency stop: {after:?}");
+
+    // While it flew: setpoints at 200 Hz, external poses at the mocap rate, the unlock first.
+    let flown: Vec<_> = setpoints(&uplink).into_iter().filter(|(r, _)| r.arrived_ns < stop.arrived_ns).collect();
+    assert_eq!(flown[0].1, LegacyPacket::from_rpyt(&radio::convert::Rpyt::UNLOCK), "the thrust unlock first");
+    let rate = |times: &[u64]| (times.len() - 1) as f64 / ((times[times.len() - 1] - times[0]) as f64 * 1e-9);
+    let setpoint_times: Vec<u64> = flown.iter().map(|(r, _)| r.handed_ns).skip(100).collect();
+    let pose_times: Vec<u64> = uplink
+        .iter()
+        .filter(|r| matches!(r.packet, Uplink::ExternalPose(..)) && r.arrived_ns < stop.arrived_ns)
+        .map(|r| r.handed_ns)
+        .skip(100)
+        .collect();
+    let (setpoint_hz, pose_hz) = (rate(&setpoint_times), rate(&pose_times));
+    eprintln!("setpoints {setpoint_hz:.2} Hz, external poses {pose_hz:.2} Hz");
+    assert!((setpoint_hz - 200.0).abs() <= 5.0, "setpoints at {setpoint_hz:.2} Hz");
+    assert!((pose_hz - 120.0).abs() <= 5.0, "external poses at {pose_hz:.2} Hz");
+}
