@@ -1,7 +1,7 @@
-//! The `radio` process flying the link-level simulated Crazyflie (`sim://`)
-//! with the real mocap, controller and waypointer processes, under injected
-//! faults: the radio link down for 1 s, the controller killed, an
-//! emergency stop. What the radio handed to the link is read back from the
+//! The `radio` process flying the link-level simulated Crazyflie (`sim://`
+//! in process, or `sim-crazyflie` over cflib's UDP protocol) with the real
+//! mocap, controller and waypointer processes, under injected faults: the
+//! radio link down for 1 s, the controller killed, an emergency stop. What the radio handed to the link is read back from the
 //! simulated Crazyflie's uplink log and matched against the setpoints the
 //! recorder saw on the bus.
 
@@ -21,6 +21,14 @@ const MS: u64 = 1_000_000;
 /// The radio's setpoint age limit, ns.
 const MAX_AGE_NS: u64 = 50 * MS;
 
+/// Which simulated Crazyflie the radio flies.
+enum Link<'a> {
+    /// `sim://`, in the radio process, with these fault-injection options.
+    InProcess(&'a [&'a str]),
+    /// `udp://`, the `sim-crazyflie` process.
+    Udp,
+}
+
 /// The processes of one simulated-radio flight of `deploy/missions/ground-effect-short.toml`.
 struct RadioFlight {
     radio: Running,
@@ -31,7 +39,7 @@ struct RadioFlight {
 }
 
 impl RadioFlight {
-    fn start(bus: &Bus, dir: &Path, radio_faults: &[&str]) -> Self {
+    fn start(bus: &Bus, dir: &Path, link: Link) -> Self {
         let root = repo();
         let plant = root.join("deploy/plants/thesis-ground-effect.toml");
         let port = common::free_udp_port().to_string();
@@ -49,15 +57,26 @@ impl RadioFlight {
                 .arg("--plant")
                 .arg(&plant),
         );
-        let radio = Running::spawn(
-            bus.command("radio")
-                .args(["--uri", "sim://", "--natnet-target", &listen, "--rigid-body-id", "1", "--plant"])
-                .arg(&plant)
-                .arg("--sim-uplink-log")
-                .arg(&uplink_log)
-                .args(radio_faults),
-        );
-        Self { radio, controller, others: vec![mocap, waypointer, recorder], uplink_log, recording }
+        let mut others = vec![mocap, waypointer, recorder];
+        let simulated = |command: &mut std::process::Command| {
+            command.args(["--natnet-target", &listen, "--rigid-body-id", "1", "--plant"]);
+            command.arg(&plant).arg("--sim-uplink-log").arg(&uplink_log);
+        };
+        let mut radio = bus.command("radio");
+        match link {
+            Link::InProcess(faults) => {
+                radio.args(["--uri", "sim://"]).args(faults);
+                simulated(&mut radio);
+            }
+            Link::Udp => {
+                let server = format!("127.0.0.1:{}", common::free_udp_port());
+                let mut vehicle = bus.command("sim-crazyflie");
+                simulated(vehicle.args(["--listen", &server]));
+                others.push(Running::spawn(&mut vehicle));
+                radio.args(["--uri", &format!("udp://{server}"), "--rigid-body-id", "1"]);
+            }
+        }
+        Self { radio: Running::spawn(&mut radio), controller, others, uplink_log, recording }
     }
 
     /// Ctrl-C to every process and waits until each has ended: the
@@ -65,7 +84,7 @@ impl RadioFlight {
     /// (its shutdown stop packets), the recorder last, so it has every
     /// setpoint the radio could have sent.
     fn stop(mut self) -> (Vec<UplinkRecord>, Vec<AttitudeSetpoint>) {
-        let mut stop = |process: &mut Running| {
+        let stop = |process: &mut Running| {
             process.signal(libc::SIGINT);
             process.0.wait().unwrap()
         };
@@ -150,7 +169,8 @@ fn wait_airborne(flight: &RadioFlight) {
 fn a_one_second_link_drop_reconnects_and_never_sends_a_stale_setpoint() {
     let bus = Bus::new("radiodrop");
     let dir = scratch("radiodrop");
-    let flight = RadioFlight::start(&bus, &dir, &["--sim-drop-link-at-s", "8", "--sim-drop-link-for-s", "1"]);
+    let flight =
+        RadioFlight::start(&bus, &dir, Link::InProcess(&["--sim-drop-link-at-s", "8", "--sim-drop-link-for-s", "1"]));
     std::thread::sleep(Duration::from_secs(16));
     let (uplink, bus) = flight.stop();
 
@@ -186,7 +206,7 @@ fn a_one_second_link_drop_reconnects_and_never_sends_a_stale_setpoint() {
 fn a_killed_controller_stops_the_motors_within_200_ms() {
     let bus = Bus::new("radiokill");
     let dir = scratch("radiokill");
-    let mut flight = RadioFlight::start(&bus, &dir, &[]);
+    let mut flight = RadioFlight::start(&bus, &dir, Link::InProcess(&[]));
     let node = node_with_prefix("radio-kill-test", Some(&bus.prefix)).unwrap();
     let telemetry = open_subscriber::<VehicleTelemetry>(&node, "cf1").unwrap();
     wait_airborne(&flight);
@@ -220,7 +240,7 @@ fn a_killed_controller_stops_the_motors_within_200_ms() {
 fn an_emergency_stop_event_reaches_the_link_within_10_ms() {
     let bus = Bus::new("radioestop");
     let dir = scratch("radioestop");
-    let flight = RadioFlight::start(&bus, &dir, &[]);
+    let flight = RadioFlight::start(&bus, &dir, Link::InProcess(&[]));
     wait_airborne(&flight);
     let event = bus.command("flightstack").args(["event", "emergency-stop"]).output().unwrap();
     assert!(event.status.success(), "{}", String::from_utf8_lossy(&event.stderr));
@@ -251,4 +271,25 @@ fn an_emergency_stop_event_reaches_the_link_within_10_ms() {
     eprintln!("setpoints {setpoint_hz:.2} Hz, external poses {pose_hz:.2} Hz");
     assert!((setpoint_hz - 200.0).abs() <= 5.0, "setpoints at {setpoint_hz:.2} Hz");
     assert!((pose_hz - 120.0).abs() <= 5.0, "external poses at {pose_hz:.2} Hz");
+}
+
+#[test]
+fn the_radio_flies_over_the_cflib_udp_protocol_as_to_a_firmware_sitl() {
+    let bus = Bus::new("radioudp");
+    let dir = scratch("radioudp");
+    let flight = RadioFlight::start(&bus, &dir, Link::Udp);
+    wait_airborne(&flight);
+    std::thread::sleep(Duration::from_secs(2));
+    let (uplink, bus) = flight.stop();
+
+    assert!(uplink.iter().any(|r| r.packet == Uplink::ParamWrite(0, 1)), "absolute-yaw mode selected over UDP");
+    let ages = hand_off_ages_ns(&uplink, &bus);
+    let oldest = ages.iter().map(|&(_, age)| age).max().unwrap();
+    assert!(oldest <= MAX_AGE_NS, "a setpoint {} ms old was sent", oldest / MS);
+    let times: Vec<u64> = ages.iter().map(|&(at, _)| at).skip(100).collect();
+    let rate = (times.len() - 1) as f64 / ((times[times.len() - 1] - times[0]) as f64 * 1e-9);
+    eprintln!("over UDP: {} setpoints at {rate:.2} Hz, the oldest {:.1} ms old", ages.len(), oldest as f64 / 1e6);
+    assert!((rate - 200.0).abs() <= 5.0, "setpoints at {rate:.2} Hz over UDP");
+    let tail: Vec<_> = uplink.iter().rev().take(2).map(|r| r.packet).collect();
+    assert_eq!(tail, [Uplink::NotifySetpointStop(0), Uplink::Stop], "stop packets on shutdown");
 }

@@ -1,22 +1,22 @@
 //! `radio`: the Crazyradio link as a process. Connects to the Crazyflie by URI
-//! (a timeout around every connect-time wait), sends the newest
-//! `<vehicle>/setpoint` at 200 Hz as legacy RPYT setpoints (the thrust-unlock
-//! zero packet first, never a setpoint older than 50 ms: a stop setpoint and
-//! `notify_setpoint_stop` instead), forwards every tracked `<vehicle>/pose` as
-//! external pose, publishes the log blocks as `<vehicle>/vehicle-telemetry`,
-//! and stops the motors at once on an emergency-stop or disarm event. After a
-//! link loss it reconnects (new log blocks, thrust unlocked again) and sends
+//! (a timeout around every connect-time wait) and looks at the bus every
+//! millisecond: each new `<vehicle>/setpoint` goes out at once as a legacy
+//! RPYT setpoint, the newest is repeated at 200 Hz (the thrust-unlock zero
+//! packet first, never a setpoint older than 50 ms: a stop setpoint and
+//! `notify_setpoint_stop` instead); every tracked `<vehicle>/pose` goes out
+//! as external pose; the log blocks become `<vehicle>/vehicle-telemetry`; an
+//! emergency-stop or disarm event stops the motors at once. While no log
+//! block comes down it hands nothing over; after 500 ms it takes the link
+//! for lost and reconnects (new log blocks, thrust unlocked again), sending
 //! only setpoints that are fresh then.
 //!
 //! `--uri sim://` flies the link-level simulated Crazyflie
 //! (`radio::sim_link`) through the same crazyflie-lib code, serving NatNet
-//! frames like Motive when `--natnet-target` is given.
+//! frames like Motive when `--natnet-target` is given; `--uri udp://` flies
+//! a firmware SITL or `sim-crazyflie` over cflib's UDP protocol.
 
-use std::net::SocketAddr;
-use std::path::PathBuf;
 use std::time::Duration;
 
-use anyhow::Context;
 use clap::Parser;
 use crazyflie_link::Connection;
 use ipc_types::{
@@ -25,9 +25,8 @@ use ipc_types::{
 };
 use radio::convert::external_pose_args;
 use radio::downlink::DownlinkWatch;
-use radio::service::{self, Outgoing, SetpointGate, TelemetryAssembler, SETPOINT_RATE_HZ};
-use radio::sim_link::{NatNetOut, SimCrazyflie};
-use sim_plant::plant_file::PlantConfig;
+use radio::service::{self, Outgoing, SetpointGate, TelemetryAssembler, POLL_RATE_HZ};
+use radio::sim_vehicle_args::SimVehicleArgs;
 
 /// Command line of the `radio` process.
 #[derive(Debug, Parser)]
@@ -47,15 +46,9 @@ struct Args {
     /// Motion-capture rigid body forwarded as external pose (any with 0).
     #[arg(long, default_value_t = 0)]
     rigid_body_id: i32,
-    /// `sim://` only: plant file of the simulated Crazyflie (the embedded thesis plant without it).
-    #[arg(long)]
-    plant: Option<PathBuf>,
-    /// `sim://` only: where the simulated motion capture sends NatNet frames.
-    #[arg(long)]
-    natnet_target: Option<SocketAddr>,
-    /// `sim://` only: seed of the sensor noise.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
+    /// `sim://` only: the simulated Crazyflie.
+    #[command(flatten)]
+    sim: SimVehicleArgs,
     /// `sim://` only, fault injection: take the simulated radio link down at
     /// this many seconds after the start ...
     #[arg(long)]
@@ -63,11 +56,6 @@ struct Args {
     /// ... for this long, s.
     #[arg(long, default_value_t = 1.0)]
     sim_drop_link_for_s: f64,
-    /// `sim://` only: write every packet the simulated Crazyflie receives to
-    /// this file, one JSON object per line (hand-off and arrival times, ns
-    /// CLOCK_MONOTONIC, and the decoded packet).
-    #[arg(long)]
-    sim_uplink_log: Option<PathBuf>,
 }
 
 fn main() -> anyhow::Result<()> {
@@ -115,27 +103,11 @@ enum SessionEnd {
 async fn run(args: &Args) -> anyhow::Result<()> {
     let timeout = Duration::from_secs_f64(args.connect_timeout_s);
     // The simulated vehicle outlives its connections, like a real one.
-    let sim = if args.uri.starts_with("sim://") {
-        let plant = match &args.plant {
-            Some(file) => PlantConfig::load(file)?,
-            None => PlantConfig::thesis_default(),
-        };
-        let natnet = match args.natnet_target {
-            Some(target) => Some(NatNetOut::new(target, args.rigid_body_id.max(1))?),
-            None => None,
-        };
-        Some(SimCrazyflie::with_natnet(&plant, args.seed, natnet))
-    } else {
-        None
-    };
+    let sim = if args.uri.starts_with("sim://") { Some(args.sim.start(args.rigid_body_id)?) } else { None };
     let (mut first_sim_link, sim_handle) = match sim {
         Some((link, handle)) => (Some(link), Some(handle)),
         None => (None, None),
     };
-    if let (Some(handle), Some(path)) = (&sim_handle, &args.sim_uplink_log) {
-        let file = std::fs::File::create(path).with_context(|| format!("uplink log {}", path.display()))?;
-        handle.log_uplink_to(file);
-    }
     if let (Some(handle), Some(at_s)) = (sim_handle.clone(), args.sim_drop_link_at_s) {
         let for_s = args.sim_drop_link_for_s;
         tokio::spawn(async move {
@@ -148,7 +120,7 @@ async fn run(args: &Args) -> anyhow::Result<()> {
         });
     }
 
-    // tokio's timers are millisecond-grained: the 200 Hz tick comes from an
+    // tokio's timers are millisecond-grained: the 1 kHz poll comes from an
     // absolute-deadline timer on a thread of its own.
     // It starts with the first connection, so connecting is not counted as missed ticks.
     let (tick_tx, mut ticks) = tokio::sync::mpsc::channel::<runtime::Tick>(4);
@@ -197,7 +169,7 @@ async fn run(args: &Args) -> anyhow::Result<()> {
         }
         if let Some(tick_tx) = tick_tx.take() {
             std::thread::spawn(move || {
-                let mut timer = runtime::DeadlineTimer::at_rate_hz(SETPOINT_RATE_HZ);
+                let mut timer = runtime::DeadlineTimer::at_rate_hz(POLL_RATE_HZ);
                 while tick_tx.blocking_send(timer.wait()).is_ok() {}
             });
         }
@@ -233,7 +205,7 @@ async fn run(args: &Args) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// One connection's life: 200 Hz setpoints, poses, events, log blocks,
+/// One connection's life: setpoints, poses, events, log blocks,
 /// until shutdown (stop packets sent) or the link is lost.
 async fn session(
     args: &Args,
@@ -245,7 +217,7 @@ async fn session(
     counters: &mut Counters,
 ) -> anyhow::Result<SessionEnd> {
     let lost = |e: crazyflie_lib::Error| SessionEnd::LinkLost(e.to_string());
-    let period_ns = (1e9 / SETPOINT_RATE_HZ) as u64;
+    let period_ns = (1e9 / POLL_RATE_HZ) as u64;
     let mut telemetry = TelemetryAssembler::default();
     let mut newest: Option<AttitudeSetpoint> = None;
     let mut stats_timer = tokio::time::interval(Duration::from_secs(1));

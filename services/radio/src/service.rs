@@ -15,8 +15,14 @@ use crate::convert::{bus_euler_from_stabilizer, rpyt_from_setpoint, Rpyt, ABSOLU
 
 /// A setpoint older than this is never sent, ns.
 pub const MAX_SETPOINT_AGE_NS: u64 = 50_000_000;
-/// The setpoint rate, Hz.
+/// The setpoint rate, Hz: a new bus setpoint goes out at once, the newest
+/// is repeated at this rate while it is fresh and nothing newer comes.
 pub const SETPOINT_RATE_HZ: f64 = 200.0;
+/// How often the radio looks at the bus (setpoints, poses, events), Hz: a
+/// new setpoint waits at most 1 ms for the link.
+pub const POLL_RATE_HZ: f64 = 1000.0;
+/// The repeat period of [`SETPOINT_RATE_HZ`], ns.
+const REPEAT_PERIOD_NS: u64 = (1e9 / SETPOINT_RATE_HZ) as u64;
 
 /// Errors of the radio link.
 #[derive(Debug, thiserror::Error)]
@@ -44,6 +50,9 @@ pub enum RadioError {
         /// The lib's error.
         source: crazyflie_lib::Error,
     },
+    /// A `udp://` link could not be opened.
+    #[error(transparent)]
+    Udp(#[from] crate::udp_link::UdpLinkError),
 }
 
 /// Await `future` at most `timeout`, naming `what` in the error.
@@ -71,13 +80,16 @@ pub enum Outgoing {
     Nothing,
 }
 
-/// Decides each 200 Hz tick what goes to the Crazyflie, from the newest bus
-/// setpoint and the time; never a setpoint older than [`MAX_SETPOINT_AGE_NS`].
+/// Decides at each poll what goes to the Crazyflie, from the newest bus
+/// setpoint and the time: a new setpoint at once, the same one again after
+/// [`SETPOINT_RATE_HZ`]'s period, never one older than [`MAX_SETPOINT_AGE_NS`].
 #[derive(Debug, Clone, Default)]
 pub struct SetpointGate {
     unlocked: bool,
     streaming: bool,
     emergency: bool,
+    /// Timestamp of the bus setpoint last sent, and when it was sent, ns.
+    last_sent: Option<(u64, u64)>,
 }
 
 impl SetpointGate {
@@ -91,10 +103,18 @@ impl SetpointGate {
             Some(setpoint) => {
                 self.streaming = true;
                 let rpyt = rpyt_from_setpoint(setpoint);
-                if std::mem::replace(&mut self.unlocked, true) {
+                let stamp = setpoint.header.timestamp_ns;
+                let due = self.last_sent.is_none_or(|(sent_stamp, sent_at)| {
+                    sent_stamp != stamp || now_ns.saturating_sub(sent_at) >= REPEAT_PERIOD_NS
+                });
+                if !std::mem::replace(&mut self.unlocked, true) {
+                    self.last_sent = Some((stamp, now_ns));
+                    Outgoing::UnlockThen(rpyt)
+                } else if due {
+                    self.last_sent = Some((stamp, now_ns));
                     Outgoing::Setpoint(rpyt)
                 } else {
-                    Outgoing::UnlockThen(rpyt)
+                    Outgoing::Nothing
                 }
             }
             None if std::mem::take(&mut self.streaming) => {
@@ -112,6 +132,7 @@ impl SetpointGate {
     pub fn new_link(&mut self) {
         self.unlocked = false;
         self.streaming = false;
+        self.last_sent = None;
     }
 
     /// After an emergency stop nothing more is sent.
@@ -173,8 +194,15 @@ pub fn check_usb_device(sysfs: &std::path::Path, (vendor, product): (&str, &str)
     Ok(())
 }
 
-/// Open `uri` over a Crazyradio (timeout on the dongle and on the link), then connect.
+/// A `udp://` connection closes after this long without a datagram (crazyflie-link's radio timeout).
+pub const UDP_SILENCE_TIMEOUT: Duration = Duration::from_secs(1);
+
+/// Open `uri` over a Crazyradio (`radio://`, `usb://`) or UDP (`udp://`) (timeout on the dongle and on the link), then connect.
 pub async fn connect_uri(uri: &str, timeout: Duration) -> Result<Crazyflie, RadioError> {
+    if uri.starts_with("udp://") {
+        let link = crate::udp_link::UdpLink::open(uri, UDP_SILENCE_TIMEOUT).await?;
+        return connect_link(crazyflie_link::Connection::new(Box::new(link)), timeout).await;
+    }
     if uri.starts_with("radio://") {
         check_usb_device(std::path::Path::new("/sys/bus/usb/devices"), CRAZYRADIO_USB_ID)?;
     } else if uri.starts_with("usb://") {
@@ -355,7 +383,7 @@ mod tests {
         assert_eq!(gate.tick(0, None), Outgoing::Nothing);
         let sp = setpoint(100 * ms, 40000.0);
         assert!(matches!(gate.tick(101 * ms, Some(&sp)), Outgoing::UnlockThen(r) if r.thrust == 40000));
-        assert!(matches!(gate.tick(105 * ms, Some(&sp)), Outgoing::Setpoint(_)));
+        assert!(matches!(gate.tick(106 * ms, Some(&sp)), Outgoing::Setpoint(_)), "repeated 5 ms later");
         assert!(matches!(gate.tick(150 * ms, Some(&sp)), Outgoing::Setpoint(_)), "50 ms old is still fresh");
         assert_eq!(gate.tick(150 * ms + 1, Some(&sp)), Outgoing::Stop, "never a setpoint older than 50 ms");
         assert_eq!(gate.tick(160 * ms, Some(&sp)), Outgoing::Nothing);
@@ -364,6 +392,23 @@ mod tests {
             matches!(gate.tick(201 * ms, Some(&again)), Outgoing::UnlockThen(_)),
             "the stop locked the thrust again"
         );
+    }
+
+    #[test]
+    fn a_new_setpoint_goes_at_once_and_an_unchanged_one_is_repeated_at_200_hz() {
+        let mut gate = SetpointGate::default();
+        let ms = 1_000_000;
+        let first = setpoint(10 * ms, 40000.0);
+        assert!(matches!(gate.tick(10 * ms, Some(&first)), Outgoing::UnlockThen(_)));
+        // Polled at 1 kHz: the same sample waits for the 5 ms repeat.
+        for t in 11..15 {
+            assert_eq!(gate.tick(t * ms, Some(&first)), Outgoing::Nothing, "{t} ms");
+        }
+        assert!(matches!(gate.tick(15 * ms, Some(&first)), Outgoing::Setpoint(_)), "repeated after 5 ms");
+        // A new sample goes at the next poll, whatever the phase.
+        let second = setpoint(16 * ms, 41000.0);
+        assert!(matches!(gate.tick(16 * ms, Some(&second)), Outgoing::Setpoint(r) if r.thrust == 41000));
+        assert_eq!(gate.tick(17 * ms, Some(&second)), Outgoing::Nothing);
     }
 
     #[test]

@@ -35,9 +35,10 @@ use ipc_types::monotonic_now_ns;
 use sim_plant::lockstep::{Simulation, Start};
 use sim_plant::natnet_encode::{encode_frame, FrameTiming, MotiveBody};
 use sim_plant::plant_file::PlantConfig;
-use tokio::sync::{mpsc, watch};
+use tokio::sync::mpsc;
 
 use crate::convert::{decode_external_pose, legacy_thrust, LegacyPacket};
+use crate::link_status::LinkStatus;
 
 const PARAM_PORT: u8 = 2;
 const COMMANDER_PORT: u8 = 3;
@@ -195,7 +196,7 @@ pub const LINK_TIMEOUT: Duration = Duration::from_millis(1000);
 /// The current connection's ends on the vehicle side.
 struct LinkEnd {
     downlink: mpsc::UnboundedSender<Packet>,
-    status: Arc<watch::Sender<Option<String>>>,
+    status: Arc<LinkStatus>,
 }
 
 struct Shared {
@@ -219,29 +220,18 @@ impl Shared {
     /// A new connection to the same vehicle; the previous one is closed.
     fn connect(self: &Arc<Self>) -> SimCrazyflie {
         let (tx, rx) = mpsc::unbounded_channel();
-        let status = Arc::new(watch::channel(None).0);
+        let status = Arc::new(LinkStatus::open());
         let old = std::mem::replace(&mut *self.link(), LinkEnd { downlink: tx, status: status.clone() });
-        close_with(&old.status, "replaced by a new connection");
+        old.status.close("replaced by a new connection");
         self.lock().held.clear();
         SimCrazyflie { shared: self.clone(), status, downlink: tokio::sync::Mutex::new(rx) }
     }
 }
 
-/// Close a connection with `reason`, unless it is closed already.
-fn close_with(status: &watch::Sender<Option<String>>, reason: &str) {
-    status.send_if_modified(|s| {
-        let open = s.is_none();
-        if open {
-            *s = Some(reason.into());
-        }
-        open
-    });
-}
-
 /// The simulated Crazyflie as a crazyflie-link connection.
 pub struct SimCrazyflie {
     shared: Arc<Shared>,
-    status: Arc<watch::Sender<Option<String>>>,
+    status: Arc<LinkStatus>,
     downlink: tokio::sync::Mutex<mpsc::UnboundedReceiver<Packet>>,
 }
 
@@ -311,7 +301,7 @@ impl SimHandle {
 
 impl SimCrazyflie {
     /// A simulated Crazyflie resting on the floor of `plant`; it starts
-    /// simulating in real time at once (call inside a tokio runtime).
+    /// simulating in real time at once, on a thread of its own.
     pub fn new(plant: &PlantConfig, seed: u64) -> (Self, SimHandle) {
         Self::with_natnet(plant, seed, None)
     }
@@ -340,25 +330,26 @@ impl SimCrazyflie {
             natnet,
         };
         let (tx, _) = mpsc::unbounded_channel();
-        let link = LinkEnd { downlink: tx, status: Arc::new(watch::channel(Some("not connected".into())).0) };
+        let link = LinkEnd { downlink: tx, status: Arc::new(LinkStatus::closed("not connected")) };
         let shared = Arc::new(Shared { state: Mutex::new(state), link: Mutex::new(link) });
         // The vehicle lives as long as a handle or a connection does.
-        tokio::spawn(run_physics(Arc::downgrade(&shared)));
+        let vehicle = Arc::downgrade(&shared);
+        std::thread::Builder::new()
+            .name("sim-crazyflie".into())
+            .spawn(move || run_physics(vehicle))
+            .expect("spawn the simulated Crazyflie's physics thread");
         let connection = shared.connect();
         (connection, SimHandle(shared))
     }
-
-    fn closed_reason(&self) -> Option<String> {
-        self.status.borrow().clone()
-    }
 }
 
-/// Steps the simulation to follow the wall clock and sends due log blocks.
-async fn run_physics(vehicle: std::sync::Weak<Shared>) {
-    let mut interval = tokio::time::interval(Duration::from_millis(1));
-    interval.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+/// Steps the simulation to follow the wall clock and sends due log blocks,
+/// on a thread of its own at 1 kHz absolute deadlines (tokio's timers are
+/// millisecond-grained and would jitter the motion-capture frames).
+fn run_physics(vehicle: std::sync::Weak<Shared>) {
+    let mut timer = runtime::DeadlineTimer::at_rate_hz(1000.0);
     loop {
-        interval.tick().await;
+        timer.wait();
         let Some(shared) = vehicle.upgrade() else { return };
         let mut out = Vec::new();
         {
@@ -366,7 +357,7 @@ async fn run_physics(vehicle: std::sync::Weak<Shared>) {
             let now = Instant::now();
             if s.link_down_since.is_some_and(|since| now - since > LINK_TIMEOUT) {
                 let link = shared.link();
-                close_with(&link.status, "radio link timeout");
+                link.status.close("radio link timeout");
                 s.held.clear();
             }
             let due = (now - s.start).as_nanos() as u64 * u64::from(s.physics_hz) / 1_000_000_000;
@@ -663,19 +654,11 @@ impl Shared {
 #[async_trait]
 impl ConnectionTrait for SimCrazyflie {
     async fn wait_close(&self) -> String {
-        let mut status = self.status.subscribe();
-        loop {
-            if let Some(reason) = status.borrow_and_update().clone() {
-                return reason;
-            }
-            if status.changed().await.is_err() {
-                return "simulated Crazyflie gone".into();
-            }
-        }
+        self.status.wait_closed().await
     }
 
     async fn close(&self) {
-        close_with(&self.status, "closed by the client");
+        self.status.close("closed by the client");
         // What waited for the link goes with the connection (unless a newer one holds the link).
         if Arc::ptr_eq(&self.shared.link().status, &self.status) {
             self.shared.lock().held.clear();
@@ -683,10 +666,7 @@ impl ConnectionTrait for SimCrazyflie {
     }
 
     async fn status(&self) -> ConnectionStatus {
-        match self.closed_reason() {
-            Some(reason) => ConnectionStatus::Disconnected(reason),
-            None => ConnectionStatus::Connected,
-        }
+        self.status.status()
     }
 
     async fn wait_disconnect(&self) {
@@ -694,7 +674,7 @@ impl ConnectionTrait for SimCrazyflie {
     }
 
     async fn send_packet(&self, packet: Packet) -> crazyflie_link::error::Result<()> {
-        if self.closed_reason().is_some() {
+        if self.status.closed_reason().is_some() {
             return Err(crazyflie_link::Error::Timeout);
         }
         self.shared.send(packet, monotonic_now_ns());
@@ -703,10 +683,9 @@ impl ConnectionTrait for SimCrazyflie {
 
     async fn recv_packet(&self) -> crazyflie_link::error::Result<Packet> {
         let mut downlink = self.downlink.lock().await;
-        let mut status = self.status.subscribe();
         tokio::select! {
             packet = downlink.recv() => packet.ok_or(crazyflie_link::Error::Timeout),
-            _ = status.wait_for(|s| s.is_some()) => Err(crazyflie_link::Error::Timeout),
+            _ = self.status.wait_closed() => Err(crazyflie_link::Error::Timeout),
         }
     }
 

@@ -74,7 +74,8 @@ pub struct VehicleProfile {
     /// The plant file the simulator flies (with `radio`: the vehicle model the controller uses).
     pub plant_file: PathBuf,
     /// The Crazyflie URI the `radio` process flies instead of `sim-plant`
-    /// (`radio://0/80/2M/E7E7E7E7E7`; `sim://` for the link-level simulated Crazyflie).
+    /// (`radio://0/80/2M/E7E7E7E7E7`; `udp://127.0.0.1:19850` for a firmware SITL or
+    /// `sim-crazyflie`; `sim://` for the link-level simulated Crazyflie in the radio process).
     pub radio: Option<String>,
     /// The loaded plant.
     pub plant: PlantConfig,
@@ -128,8 +129,11 @@ fn resolve(v: VehicleFile, dir: &Path) -> anyhow::Result<VehicleProfile> {
     let choice = ControllerChoice::parse(&v.controller)
         .with_context(|| format!("key `controller`: {:?} is none of pid, mrac-linear, mrac-rbf", v.controller))?;
     if let Some(uri) = &v.radio {
-        if !["radio://", "usb://", "sim://"].iter().any(|scheme| uri.starts_with(scheme)) {
-            bail!("key `radio`: {uri:?}: expected radio://<n>/<channel>/<rate>/<address>, usb://<n> or sim://");
+        if !["radio://", "usb://", "udp://", "sim://"].iter().any(|scheme| uri.starts_with(scheme)) {
+            bail!(
+                "key `radio`: {uri:?}: expected radio://<n>/<channel>/<rate>/<address>, usb://<n>, udp://<host>:<port> \
+                 (a firmware SITL or sim-crazyflie) or sim://"
+            );
         }
     }
     let plant_file =

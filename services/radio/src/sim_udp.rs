@@ -1,0 +1,71 @@
+//! The simulated Crazyflie served over UDP the way a firmware SITL serves
+//! cflib's UDP driver ([`crate::udp_link`]): the `sim-crazyflie` process, so
+//! the radio's `udp://` link is flown end to end without hardware.
+//!
+//! One client at a time: a datagram from a new address (or a hello) opens a
+//! new connection to the vehicle and closes the old one, as a reconnect does;
+//! a goodbye closes it.
+
+use std::net::SocketAddr;
+use std::sync::Arc;
+
+use crazyflie_link::{ConnectionTrait, Packet};
+use tokio::net::UdpSocket;
+
+use crate::sim_link::{SimCrazyflie, SimHandle};
+use crate::udp_link::{GOODBYE, HELLO, MAX_DATAGRAM};
+
+/// The connected client: its address, its connection and the task sending the vehicle's packets to it.
+struct Client {
+    addr: SocketAddr,
+    link: Arc<SimCrazyflie>,
+    downlink: tokio::task::JoinHandle<()>,
+}
+
+impl Drop for Client {
+    fn drop(&mut self) {
+        self.downlink.abort();
+    }
+}
+
+/// Serves `vehicle` on `socket` until the socket fails.
+pub async fn serve(socket: UdpSocket, vehicle: SimHandle) -> std::io::Result<()> {
+    let socket = Arc::new(socket);
+    let mut client: Option<Client> = None;
+    let mut buf = [0u8; MAX_DATAGRAM];
+    loop {
+        let (n, from) = socket.recv_from(&mut buf).await?;
+        let Some(&header) = buf[..n].first() else { continue };
+        if header == GOODBYE {
+            if client.as_ref().is_some_and(|c| c.addr == from) {
+                tracing::info!(%from, "client said goodbye");
+                client = None;
+            }
+            continue;
+        }
+        if header == HELLO || client.as_ref().is_none_or(|c| c.addr != from) {
+            tracing::info!(%from, "client connected");
+            let link = Arc::new(vehicle.connect());
+            let downlink = tokio::spawn(send_downlink(link.clone(), socket.clone(), from));
+            client = Some(Client { addr: from, link, downlink });
+        }
+        if header == HELLO {
+            continue;
+        }
+        if let Some(c) = &client {
+            // The simulated link refuses packets only once closed; the next datagram reconnects.
+            if c.link.send_packet(Packet::from(buf[..n].to_vec())).await.is_err() {
+                client = None;
+            }
+        }
+    }
+}
+
+/// Sends every packet the vehicle has for the client until the connection closes.
+async fn send_downlink(link: Arc<SimCrazyflie>, socket: Arc<UdpSocket>, to: SocketAddr) {
+    while let Ok(packet) = link.recv_packet().await {
+        if let Err(e) = socket.send_to(&Vec::from(packet), to).await {
+            tracing::warn!(%to, "downlink datagram not sent: {e}");
+        }
+    }
+}

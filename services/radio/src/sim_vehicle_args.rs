@@ -1,0 +1,50 @@
+//! The command-line options of a simulated Crazyflie, shared by
+//! `radio --uri sim://` (in process) and `sim-crazyflie` (served over UDP).
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+
+use anyhow::Context;
+use sim_plant::plant_file::PlantConfig;
+
+use crate::sim_link::{NatNetOut, SimCrazyflie, SimHandle};
+
+/// How to build the simulated Crazyflie.
+#[derive(Debug, Clone, clap::Args)]
+pub struct SimVehicleArgs {
+    /// Simulated Crazyflie: its plant file (the embedded thesis plant without it).
+    #[arg(long)]
+    pub plant: Option<PathBuf>,
+    /// Simulated Crazyflie: where its motion capture sends NatNet frames, like Motive (none without it).
+    #[arg(long)]
+    pub natnet_target: Option<SocketAddr>,
+    /// Simulated Crazyflie: seed of the sensor noise.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Simulated Crazyflie: write every packet it receives to this file, one
+    /// JSON object per line (hand-off and arrival times, ns CLOCK_MONOTONIC,
+    /// and the decoded packet).
+    #[arg(long)]
+    pub sim_uplink_log: Option<PathBuf>,
+}
+
+impl SimVehicleArgs {
+    /// Starts the simulated Crazyflie (inside a tokio runtime) on the floor,
+    /// its motion capture naming `rigid_body_id` (1 if 0).
+    pub fn start(&self, rigid_body_id: i32) -> anyhow::Result<(SimCrazyflie, SimHandle)> {
+        let plant = match &self.plant {
+            Some(file) => PlantConfig::load(file)?,
+            None => PlantConfig::thesis_default(),
+        };
+        let natnet = match self.natnet_target {
+            Some(target) => Some(NatNetOut::new(target, rigid_body_id.max(1)).context("NatNet socket")?),
+            None => None,
+        };
+        let (link, handle) = SimCrazyflie::with_natnet(&plant, self.seed, natnet);
+        if let Some(path) = &self.sim_uplink_log {
+            let file = std::fs::File::create(path).with_context(|| format!("uplink log {}", path.display()))?;
+            handle.log_uplink_to(file);
+        }
+        Ok((link, handle))
+    }
+}
