@@ -7,6 +7,7 @@
 //! I/O besides reading the files it is asked to read, and never touches the bus.
 
 pub mod checks;
+pub mod commander_watchdog;
 pub mod config_error;
 pub mod contact;
 pub mod effects;

@@ -53,6 +53,27 @@ impl MotiveBody {
     }
 }
 
+/// The datagram Motive would send for the simulator's motion-capture
+/// `sample` of rigid body `rigid_body_id`: the simulation started at
+/// `start_ns` and the frame leaves at `transmit_ns` (both ns on the clock the
+/// consumer reads, CLOCK_MONOTONIC), so capture and transmit ticks carry the
+/// modelled latency plus however late the frame goes out.
+pub fn sample_datagram(
+    frame_number: i32,
+    rigid_body_id: i32,
+    sample: &crate::sensors::MocapSample,
+    start_ns: u64,
+    transmit_ns: u64,
+) -> Vec<u8> {
+    let timing = FrameTiming {
+        timestamp_s: sample.capture_time_s,
+        mid_exposure_ticks: start_ns + (sample.capture_time_s * 1e9) as u64,
+        transmit_ticks: transmit_ns,
+    };
+    let body = MotiveBody::from_enu(rigid_body_id, &sample.position, &sample.attitude, true);
+    encode_frame(frame_number, &timing, &[body])
+}
+
 /// Encodes one NatNet 3.1 frame-of-data datagram (header included) with
 /// `bodies` and no markers, skeletons, force plates or devices.
 ///

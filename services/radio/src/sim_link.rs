@@ -32,8 +32,9 @@ use async_trait::async_trait;
 use attitude_lqr::AttitudeCommand;
 use crazyflie_link::{ConnectionStatus, ConnectionTrait, Packet, RadioLinkStatistics};
 use ipc_types::monotonic_now_ns;
+use sim_plant::commander_watchdog::{CommanderWatchdog, MOTORS_OFF};
 use sim_plant::lockstep::{Simulation, Start};
-use sim_plant::natnet_encode::{encode_frame, FrameTiming, MotiveBody};
+use sim_plant::natnet_encode::sample_datagram;
 use sim_plant::plant_file::PlantConfig;
 use tokio::sync::mpsc;
 
@@ -56,10 +57,6 @@ pub const PROTOCOL_VERSION: u8 = 12;
 pub const FIRMWARE_VERSION: &str = "2026.04 flightstack-sim";
 /// Largest log block payload: a 30-byte CRTP payload less the block id and the 3-byte timestamp.
 const MAX_LOG_BLOCK_BYTES: usize = 26;
-/// The commander watchdog: no setpoint this long levels the vehicle.
-const LEVEL_AFTER: Duration = Duration::from_millis(500);
-/// No setpoint this long stops the motors until reboot.
-const STOP_AFTER: Duration = Duration::from_millis(2000);
 
 /// Log variable types as the log TOC encodes them.
 const LOG_U16: u8 = 2;
@@ -105,13 +102,8 @@ impl NatNetOut {
     }
 
     fn send(&mut self, frame: &sim_plant::sensors::MocapSample) {
-        let timing = FrameTiming {
-            timestamp_s: frame.capture_time_s,
-            mid_exposure_ticks: self.start_ns + (frame.capture_time_s * 1e9) as u64,
-            transmit_ticks: monotonic_now_ns(),
-        };
-        let body = MotiveBody::from_enu(self.rigid_body_id, &frame.position, &frame.attitude, true);
-        if let Err(e) = self.socket.send_to(&encode_frame(self.frames, &timing, &[body]), self.target) {
+        let datagram = sample_datagram(self.frames, self.rigid_body_id, frame, self.start_ns, monotonic_now_ns());
+        if let Err(e) = self.socket.send_to(&datagram, self.target) {
             tracing::warn!("NatNet frame not sent: {e}");
         }
         self.frames = self.frames.wrapping_add(1);
@@ -173,7 +165,7 @@ struct State {
     steps: u64,
     thrust_locked: bool,
     emergency: bool,
-    watchdog_stopped: bool,
+    watchdog: CommanderWatchdog,
     absolute_yaw: bool,
     params: [u8; PARAM_TOC.len()],
     command: AttitudeCommand,
@@ -315,7 +307,7 @@ impl SimCrazyflie {
             steps: 0,
             thrust_locked: true,
             emergency: false,
-            watchdog_stopped: false,
+            watchdog: CommanderWatchdog::default(),
             absolute_yaw: false,
             params: [0; PARAM_TOC.len()],
             command: AttitudeCommand { euler: [0.0; 3], thrust_pwm: 0.0 },
@@ -397,16 +389,12 @@ impl State {
     /// What the firmware flies now: the newest setpoint through the thrust
     /// lock, the emergency stop and the commander watchdog.
     fn commanded(&mut self, now: Instant) -> AttitudeCommand {
-        let off = AttitudeCommand { euler: [0.0; 3], thrust_pwm: 0.0 };
-        let Some(last) = self.last_setpoint else { return off };
-        let age = now - last;
-        self.watchdog_stopped |= age > STOP_AFTER;
-        if self.emergency || self.watchdog_stopped || self.thrust_locked {
-            off
-        } else if age > LEVEL_AFTER {
-            AttitudeCommand { euler: [0.0, 0.0, self.command.euler[2]], ..self.command }
+        let Some(last) = self.last_setpoint else { return MOTORS_OFF };
+        let watched = self.watchdog.apply(self.command, (now - last).as_nanos() as u64);
+        if self.emergency || self.thrust_locked {
+            MOTORS_OFF
         } else {
-            self.command
+            watched
         }
     }
 
@@ -418,7 +406,7 @@ impl State {
         let motors = self.sim.motor_command();
         let flying = motors.iter().any(|&m| m > 0);
         // supervisor.info bits: can be armed, is armed, auto armed, can fly, is flying, tumbled, locked.
-        let info: u16 = 0b1111 | (u16::from(flying) << 4) | (u16::from(self.emergency || self.watchdog_stopped) << 6);
+        let info: u16 = 0b1111 | (u16::from(flying) << 4) | (u16::from(self.emergency || self.watchdog.stopped()) << 6);
         let mut values: Vec<Vec<u8>> = vec![
             roll.to_le_bytes().to_vec(),
             // The legacy log convention: stabilizer.pitch is inverted (positive nose up).

@@ -15,15 +15,10 @@ use ipc_types::{
     VehicleTelemetry,
 };
 use runtime::DeadlineTimer;
+use sim_plant::commander_watchdog::CommanderWatchdog;
 use sim_plant::lockstep::{Simulation, Start};
-use sim_plant::natnet_encode::{encode_frame, FrameTiming, MotiveBody};
+use sim_plant::natnet_encode::sample_datagram;
 use sim_plant::plant_file::PlantConfig;
-
-/// The commander watchdog (Crazyflie firmware): no setpoint for this long
-/// levels the vehicle, ns.
-const LEVEL_AFTER_NS: u64 = 500_000_000;
-/// No setpoint for this long stops the motors until the process restarts, ns.
-const STOP_AFTER_NS: u64 = 2_000_000_000;
 
 /// Command line of the `sim-plant` process.
 #[derive(Debug, Parser)]
@@ -49,18 +44,6 @@ struct Args {
     /// Seed of the sensor noise.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-}
-
-/// The commander watchdog's verdict on a setpoint `age_ns` old.
-fn watchdog(command: AttitudeCommand, age_ns: u64, stopped: &mut bool) -> AttitudeCommand {
-    *stopped |= age_ns > STOP_AFTER_NS;
-    if *stopped {
-        AttitudeCommand { euler: [0.0; 3], thrust_pwm: 0.0 }
-    } else if age_ns > LEVEL_AFTER_NS {
-        AttitudeCommand { euler: [0.0, 0.0, command.euler[2]], ..command }
-    } else {
-        command
-    }
 }
 
 fn telemetry(sim: &Simulation, sequence: u64) -> VehicleTelemetry {
@@ -105,7 +88,7 @@ fn main() -> anyhow::Result<()> {
     let (mut steps, mut frames, mut sent_telemetry) = (0u64, 0i32, 0u64);
     let mut command = AttitudeCommand { euler: [0.0; 3], thrust_pwm: 0.0 };
     let mut last_setpoint_ns: Option<u64> = None;
-    let mut stopped = false;
+    let mut watchdog = CommanderWatchdog::default();
     while !runtime::shutdown::requested() {
         let tick = timer.wait();
         let now_ns = monotonic_now_ns();
@@ -114,19 +97,14 @@ fn main() -> anyhow::Result<()> {
             last_setpoint_ns = Some(now_ns);
         }
         if let Some(since) = last_setpoint_ns {
-            sim.set_command(watchdog(command, now_ns - since, &mut stopped));
+            sim.set_command(watchdog.apply(command, now_ns - since));
         }
         // Simulated time is the time since the start (tick n ends step n): the
         // steps of deadlines the loop missed are caught up here.
         while steps < tick.index {
             if let Some(frame) = sim.step() {
-                let timing = FrameTiming {
-                    timestamp_s: frame.capture_time_s,
-                    mid_exposure_ticks: start_ns + (frame.capture_time_s * 1e9) as u64,
-                    transmit_ticks: monotonic_now_ns(),
-                };
-                let body = MotiveBody::from_enu(args.rigid_body_id, &frame.position, &frame.attitude, true);
-                if let Err(e) = socket.send_to(&encode_frame(frames, &timing, &[body]), args.natnet_target) {
+                let datagram = sample_datagram(frames, args.rigid_body_id, &frame, start_ns, monotonic_now_ns());
+                if let Err(e) = socket.send_to(&datagram, args.natnet_target) {
                     tracing::warn!("NatNet frame not sent: {e}");
                 }
                 frames = frames.wrapping_add(1);
@@ -146,21 +124,4 @@ fn main() -> anyhow::Result<()> {
         "stopped"
     );
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_watchdog_levels_then_stops_for_good() {
-        let command = AttitudeCommand { euler: [0.1, 0.2, 0.3], thrust_pwm: 40000.0 };
-        let mut stopped = false;
-        assert_eq!(watchdog(command, 100_000_000, &mut stopped), command);
-        let level = watchdog(command, 600_000_000, &mut stopped);
-        assert_eq!((level.euler, level.thrust_pwm), ([0.0, 0.0, 0.3], 40000.0));
-        assert_eq!(watchdog(command, 2_100_000_000, &mut stopped).thrust_pwm, 0.0);
-        assert!(stopped);
-        assert_eq!(watchdog(command, 0, &mut stopped).thrust_pwm, 0.0, "locked until restart");
-    }
 }
