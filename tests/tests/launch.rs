@@ -65,13 +65,7 @@ fn launch_flies_records_and_tails_every_stream() {
         assert!(listed.lines().any(|l| l == stream), "{stream} not in {listed}");
     }
 
-    let status = loop {
-        if let Some(status) = launch.0.try_wait().unwrap() {
-            break status;
-        }
-        assert!(started.elapsed() < Duration::from_secs(FLIGHT_S + 60), "launch did not stop");
-        std::thread::sleep(Duration::from_millis(100));
-    };
+    let status = launch.wait_until(started + Duration::from_secs(FLIGHT_S + 60), "launch");
     assert!(status.success(), "launch failed: {status}");
 
     let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(&summary_file).unwrap()).unwrap();

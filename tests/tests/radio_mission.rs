@@ -52,13 +52,7 @@ fn the_radio_over_the_simulated_link_tracks_the_mission_like_sim_plant() {
     ];
     let started = Instant::now();
     for flight in &mut flights {
-        let status = loop {
-            if let Some(status) = flight.0.try_wait().unwrap() {
-                break status;
-            }
-            assert!(started.elapsed() < Duration::from_secs(FLIGHT_S + 60), "launch did not stop");
-            std::thread::sleep(Duration::from_millis(200));
-        };
+        let status = flight.wait_until(started + Duration::from_secs(FLIGHT_S + 60), "launch");
         assert!(status.success(), "launch failed: {status}");
     }
 

@@ -112,6 +112,17 @@ impl Running {
         receive.recv_timeout(timeout).ok()
     }
 
+    /// Waits until the process ends, at most until `deadline` (then panics, naming `what`).
+    pub fn wait_until(&mut self, deadline: std::time::Instant, what: &str) -> std::process::ExitStatus {
+        loop {
+            if let Some(status) = self.0.try_wait().unwrap() {
+                return status;
+            }
+            assert!(std::time::Instant::now() < deadline, "{what} did not stop");
+            std::thread::sleep(std::time::Duration::from_millis(100));
+        }
+    }
+
     /// Sends `signal` to the process.
     pub fn signal(&self, signal: libc::c_int) {
         // SAFETY: kill(2) on our own, not yet reaped, child.
