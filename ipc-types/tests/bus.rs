@@ -59,6 +59,7 @@ fn every_payload_round_trips_and_notifies() {
             body_rates_radps: [1.0, 2.0, 3.0],
             battery_v: 3.9,
             link_quality: 0.95,
+            link_latency_ms: 2.5,
             motor_pwm: [10_000, 20_000, 30_000, 65_535],
         },
     );

@@ -97,3 +97,31 @@ fn launch_flies_records_and_tails_every_stream() {
     let left: Vec<_> = bus.leftovers().into_iter().filter(|f| !f.to_string_lossy().ends_with("global_mgmt")).collect();
     assert!(left.is_empty(), "left on the bus: {left:?}");
 }
+
+#[test]
+fn the_lab_profile_without_a_crazyradio_fails_within_5_s_naming_the_udev_rule() {
+    let bus = Bus::new("labnodongle");
+    let dir = scratch("labnodongle");
+    let deploy = repo().join("deploy").canonicalize().unwrap();
+    // deploy/lab.toml as shipped, with its relative paths made absolute and
+    // dongle 7 for dongle 0, so a lab PC with a Crazyradio behaves the same.
+    let lab = std::fs::read_to_string(deploy.join("lab.toml")).unwrap();
+    let profile = dir.join("lab.toml");
+    let text = lab
+        .replace("radio://0/", "radio://7/")
+        .replace("= \"controllers/", &format!("= \"{}/controllers/", deploy.display()))
+        .replace("= \"missions/", &format!("= \"{}/missions/", deploy.display()))
+        .replace("= \"plants/", &format!("= \"{}/plants/", deploy.display()));
+    assert_ne!(text, lab);
+    std::fs::write(&profile, text).unwrap();
+    let mut launch = bus.command("flightstack");
+    launch.arg("launch").arg(&profile).env("RUST_BACKTRACE", "0");
+    let started = Instant::now();
+    let out = launch.output().unwrap();
+    let elapsed = started.elapsed();
+    let said = String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{said}");
+    assert!(elapsed < Duration::from_secs(5), "took {elapsed:?}");
+    assert!(said.contains("no Crazyradio found") && said.contains("99-crazyflie.rules"), "{said}");
+    assert!(!said.contains("panicked"), "{said}");
+}

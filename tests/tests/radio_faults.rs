@@ -210,7 +210,9 @@ fn a_killed_controller_stops_the_motors_within_200_ms() {
     let node = node_with_prefix("radio-kill-test", Some(&bus.prefix)).unwrap();
     let telemetry = open_subscriber::<VehicleTelemetry>(&node, "cf1").unwrap();
     wait_airborne(&flight);
-    assert!(telemetry.latest().unwrap().unwrap().motor_pwm.iter().all(|&m| m > 20000), "motors running");
+    let flying = telemetry.latest().unwrap().unwrap();
+    assert!(flying.motor_pwm.iter().all(|&m| m > 20000), "motors running: {flying:?}");
+    assert!(flying.link_quality == 1.0 && flying.link_latency_ms > 0.0, "link health measured: {flying:?}");
     flight.controller.0.kill().unwrap();
     let killed_ns = monotonic_now_ns();
     std::thread::sleep(Duration::from_millis(400));

@@ -23,8 +23,12 @@ pub struct VehicleTelemetry {
     pub body_rates_radps: [f32; 3],
     /// Battery voltage, V.
     pub battery_v: f32,
-    /// Radio link quality, 0 (lost) ..= 1 (perfect).
+    /// Radio link quality: the share of packets acknowledged, 0 (lost) ..= 1
+    /// (no packet loss); 1 where there is no radio.
     pub link_quality: f32,
+    /// Round trip of a link-service echo, ms, measured once a second; 0
+    /// where there is no radio or no echo came back yet.
+    pub link_latency_ms: f32,
     /// Motor commands M1..M4, PWM counts 0..65535.
     pub motor_pwm: [u16; 4],
 }
@@ -32,5 +36,5 @@ pub struct VehicleTelemetry {
 impl_payload!(
     VehicleTelemetry,
     Stream::VehicleTelemetry,
-    [roll_rad, pitch_rad, yaw_rad, body_rates_radps, battery_v, link_quality]
+    [roll_rad, pitch_rad, yaw_rad, body_rates_radps, battery_v, link_quality, link_latency_ms]
 );

@@ -25,7 +25,7 @@ use ipc_types::{
 };
 use radio::convert::external_pose_args;
 use radio::downlink::DownlinkWatch;
-use radio::service::{self, Outgoing, SetpointGate, TelemetryAssembler, POLL_RATE_HZ};
+use radio::service::{self, LinkHealth, Outgoing, SetpointGate, TelemetryAssembler, POLL_RATE_HZ};
 use radio::sim_vehicle_args::SimVehicleArgs;
 
 /// Command line of the `radio` process.
@@ -221,7 +221,11 @@ async fn session(
     let mut telemetry = TelemetryAssembler::default();
     let mut newest: Option<AttitudeSetpoint> = None;
     let mut stats_timer = tokio::time::interval(Duration::from_secs(1));
-    let (mut link_quality, mut reported_battery) = (1.0f32, false);
+    let (mut link, mut reported_battery) = (LinkHealth::default(), false);
+    // The echo round trip is measured beside the loop, so a slow answer never holds a setpoint back.
+    type Ping<'a> = std::pin::Pin<Box<dyn std::future::Future<Output = Option<f64>> + Send + 'a>>;
+    let no_ping = || -> Ping<'_> { Box::pin(std::future::pending()) };
+    let mut ping = no_ping();
     let mut last_index = None;
     let mut downlink = DownlinkWatch::new(args.log_period_ms, monotonic_now_ns());
     let mut stalled = false;
@@ -300,7 +304,7 @@ async fn session(
             }
             Some(sample) = logs.recv() => {
                 downlink.heard(monotonic_now_ns());
-                if let Some(sample) = telemetry.push(&sample, link_quality) {
+                if let Some(sample) = telemetry.push(&sample, link) {
                     if let Err(e) = bus.telemetry.publish(sample) {
                         tracing::warn!("vehicle telemetry not published: {e}");
                     }
@@ -311,7 +315,16 @@ async fn session(
                 }
             }
             _ = stats_timer.tick() => {
-                link_quality = cf.link_service.get_statistics().await.link_quality.unwrap_or(1.0);
+                link.quality = cf.link_service.get_statistics().await.link_quality.unwrap_or(1.0);
+                ping = Box::pin(async {
+                    tokio::time::timeout(Duration::from_millis(500), cf.link_service.ping()).await.ok()?.ok()
+                });
+            }
+            round_trip_ms = &mut ping => {
+                if let Some(ms) = round_trip_ms {
+                    link.latency_ms = ms as f32;
+                }
+                ping = no_ping();
             }
         }
     }

@@ -306,7 +306,7 @@ pub struct TelemetryAssembler {
 
 impl TelemetryAssembler {
     /// Take in one log sample; the telemetry to publish when it completes one.
-    pub fn push(&mut self, sample: &LogSample, link_quality: f32) -> Option<VehicleTelemetry> {
+    pub fn push(&mut self, sample: &LogSample, link: LinkHealth) -> Option<VehicleTelemetry> {
         let d = &sample.data;
         if sample.block == 1 {
             self.latest.motor_pwm =
@@ -332,13 +332,29 @@ impl TelemetryAssembler {
         self.latest.pitch_rad = pitch;
         self.latest.yaw_rad = yaw;
         self.latest.body_rates_radps = rates;
-        self.latest.link_quality = link_quality.clamp(0.0, 1.0);
+        self.latest.link_quality = if link.quality.is_finite() { link.quality.clamp(0.0, 1.0) } else { 0.0 };
+        self.latest.link_latency_ms = if link.latency_ms.is_finite() { link.latency_ms.max(0.0) } else { 0.0 };
         Some(self.latest)
     }
 
     /// The newest battery voltage, V, once the power block arrived.
     pub fn battery_v(&self) -> Option<f32> {
         self.has_power.then_some(self.latest.battery_v)
+    }
+}
+
+/// How the radio link does, as the telemetry reports it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LinkHealth {
+    /// Share of packets acknowledged, 0..=1.
+    pub quality: f32,
+    /// Round trip of the last link-service echo, ms (0 before the first).
+    pub latency_ms: f32,
+}
+
+impl Default for LinkHealth {
+    fn default() -> Self {
+        Self { quality: 1.0, latency_ms: 0.0 }
     }
 }
 

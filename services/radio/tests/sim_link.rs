@@ -65,7 +65,7 @@ async fn setpoints_reach_the_link_at_200_hz_with_the_legacy_layout_and_signs() {
                 poses += 1;
             }
             Some(sample) = logs.recv() => {
-                published.extend(telemetry.push(&sample, 1.0));
+                published.extend(telemetry.push(&sample, service::LinkHealth::default()));
             }
         }
     }

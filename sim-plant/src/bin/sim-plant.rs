@@ -57,6 +57,7 @@ fn telemetry(sim: &Simulation, sequence: u64) -> VehicleTelemetry {
         body_rates_radps: [flight.body_rates.x as f32, flight.body_rates.y as f32, flight.body_rates.z as f32],
         battery_v: sim.plant().battery_voltage_v() as f32,
         link_quality: 1.0,
+        link_latency_ms: 0.0,
         motor_pwm: sim.motor_command(),
     }
 }

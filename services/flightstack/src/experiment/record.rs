@@ -169,6 +169,7 @@ fn write_mcap(path: &Path, frames: &[FrameRecord], samples: &[LogSample]) -> any
             body_rates_radps: rates.map(|r: f64| r as f32),
             battery_v: sample.vbat.unwrap_or_default() as f32,
             link_quality: 1.0,
+            link_latency_ms: 0.0,
             motor_pwm: record.vehicle.motor_pwm,
         };
         mcap.write(RECORDED_VEHICLE, &AnySample::Pose(pose), received_ns)?;
