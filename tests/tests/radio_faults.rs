@@ -18,6 +18,10 @@ use radio::convert::{rpyt_from_setpoint, LegacyPacket};
 use radio::sim_link::{Uplink, UplinkRecord};
 
 const MS: u64 = 1_000_000;
+
+/// One flight at a time: each is six real-time processes, and four at once
+/// on two cores would measure the machine, not the radio.
+static ONE_FLIGHT_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 /// The radio's setpoint age limit, ns.
 const MAX_AGE_NS: u64 = 50 * MS;
 
@@ -73,6 +77,7 @@ impl RadioFlight {
                 let mut vehicle = bus.command("sim-crazyflie");
                 simulated(vehicle.args(["--listen", &server]));
                 others.push(Running::spawn(&mut vehicle));
+                wait_for_udp_listener(&server);
                 radio.args(["--uri", &format!("udp://{server}"), "--rigid-body-id", "1"]);
             }
         }
@@ -96,6 +101,20 @@ impl RadioFlight {
         }
         (uplink(&self.uplink_log), bus_setpoints(&self.recording))
     }
+}
+
+/// Waits up to 10 s until a socket is bound to `addr` (`127.0.0.1:PORT`), from `/proc/net/udp`.
+fn wait_for_udp_listener(addr: &str) {
+    let port = addr.rsplit(':').next().unwrap().parse::<u16>().unwrap();
+    let local = format!("0100007F:{port:04X}");
+    for _ in 0..200 {
+        let table = std::fs::read_to_string("/proc/net/udp").unwrap_or_default();
+        if table.lines().any(|l| l.split_whitespace().nth(1) == Some(local.as_str())) {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    panic!("nothing listens on {addr}");
 }
 
 fn uplink(file: &Path) -> Vec<UplinkRecord> {
@@ -167,6 +186,7 @@ fn wait_airborne(flight: &RadioFlight) {
 
 #[test]
 fn a_one_second_link_drop_reconnects_and_never_sends_a_stale_setpoint() {
+    let _flight = ONE_FLIGHT_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let bus = Bus::new("radiodrop");
     let dir = scratch("radiodrop");
     let flight =
@@ -204,6 +224,7 @@ fn a_one_second_link_drop_reconnects_and_never_sends_a_stale_setpoint() {
 
 #[test]
 fn a_killed_controller_stops_the_motors_within_200_ms() {
+    let _flight = ONE_FLIGHT_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let bus = Bus::new("radiokill");
     let dir = scratch("radiokill");
     let mut flight = RadioFlight::start(&bus, &dir, Link::InProcess(&[]));
@@ -240,6 +261,7 @@ fn a_killed_controller_stops_the_motors_within_200_ms() {
 
 #[test]
 fn an_emergency_stop_event_reaches_the_link_within_10_ms() {
+    let _flight = ONE_FLIGHT_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let bus = Bus::new("radioestop");
     let dir = scratch("radioestop");
     let flight = RadioFlight::start(&bus, &dir, Link::InProcess(&[]));
@@ -277,6 +299,7 @@ fn an_emergency_stop_event_reaches_the_link_within_10_ms() {
 
 #[test]
 fn the_radio_flies_over_the_cflib_udp_protocol_as_to_a_firmware_sitl() {
+    let _flight = ONE_FLIGHT_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let bus = Bus::new("radioudp");
     let dir = scratch("radioudp");
     let flight = RadioFlight::start(&bus, &dir, Link::Udp);

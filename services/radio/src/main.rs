@@ -1,7 +1,7 @@
 //! `radio`: the Crazyradio link as a process. Connects to the Crazyflie by URI
 //! (a timeout around every connect-time wait) and looks at the bus every
 //! millisecond: each new `<vehicle>/setpoint` goes out at once as a legacy
-//! RPYT setpoint, the newest is repeated at 200 Hz (the thrust-unlock zero
+//! RPYT setpoint, the newest is repeated after 10 ms without a newer one (the thrust-unlock zero
 //! packet first, never a setpoint older than 50 ms: a stop setpoint and
 //! `notify_setpoint_stop` instead); every tracked `<vehicle>/pose` goes out
 //! as external pose; the log blocks become `<vehicle>/vehicle-telemetry`; an
@@ -294,7 +294,7 @@ async fn session(
                     Outgoing::Stop => tracing::warn!(
                         "setpoints stopped (none newer than 50 ms): stop setpoint and notify_setpoint_stop sent"
                     ),
-                    Outgoing::UnlockThen(_) => tracing::info!("setpoints arrived: thrust unlocked, streaming at 200 Hz"),
+                    Outgoing::UnlockThen(_) => tracing::info!("setpoints arrived: thrust unlocked, streaming them"),
                     _ => {}
                 }
                 counters.setpoints += u64::from(matches!(decision, Outgoing::Setpoint(_) | Outgoing::UnlockThen(_)));

@@ -15,14 +15,14 @@ use crate::convert::{bus_euler_from_stabilizer, rpyt_from_setpoint, Rpyt, ABSOLU
 
 /// A setpoint older than this is never sent, ns.
 pub const MAX_SETPOINT_AGE_NS: u64 = 50_000_000;
-/// The setpoint rate, Hz: a new bus setpoint goes out at once, the newest
-/// is repeated at this rate while it is fresh and nothing newer comes.
-pub const SETPOINT_RATE_HZ: f64 = 200.0;
 /// How often the radio looks at the bus (setpoints, poses, events), Hz: a
-/// new setpoint waits at most 1 ms for the link.
+/// new setpoint waits at most 1 ms for the link, so the link carries the
+/// controller's 200 Hz.
 pub const POLL_RATE_HZ: f64 = 1000.0;
-/// The repeat period of [`SETPOINT_RATE_HZ`], ns.
-const REPEAT_PERIOD_NS: u64 = (1e9 / SETPOINT_RATE_HZ) as u64;
+/// With nothing newer from the controller for this long, the newest (still
+/// fresh) setpoint is sent again, ns: two controller periods, so a late
+/// controller tick does not add a packet.
+pub const REPEAT_AFTER_NS: u64 = 10_000_000;
 
 /// Errors of the radio link.
 #[derive(Debug, thiserror::Error)]
@@ -53,6 +53,16 @@ pub enum RadioError {
     /// A `udp://` link could not be opened.
     #[error(transparent)]
     Udp(#[from] crate::udp_link::UdpLinkError),
+    /// Nothing answered on a `udp://` link.
+    #[error(
+        "{uri}: no Crazyflie answered ({reason}); is the firmware SITL or sim-crazyflie running and listening there?"
+    )]
+    NoAnswer {
+        /// The URI.
+        uri: String,
+        /// What the connect ran into.
+        reason: String,
+    },
 }
 
 /// Await `future` at most `timeout`, naming `what` in the error.
@@ -82,7 +92,7 @@ pub enum Outgoing {
 
 /// Decides at each poll what goes to the Crazyflie, from the newest bus
 /// setpoint and the time: a new setpoint at once, the same one again after
-/// [`SETPOINT_RATE_HZ`]'s period, never one older than [`MAX_SETPOINT_AGE_NS`].
+/// [`REPEAT_AFTER_NS`], never one older than [`MAX_SETPOINT_AGE_NS`].
 #[derive(Debug, Clone, Default)]
 pub struct SetpointGate {
     unlocked: bool,
@@ -105,7 +115,7 @@ impl SetpointGate {
                 let rpyt = rpyt_from_setpoint(setpoint);
                 let stamp = setpoint.header.timestamp_ns;
                 let due = self.last_sent.is_none_or(|(sent_stamp, sent_at)| {
-                    sent_stamp != stamp || now_ns.saturating_sub(sent_at) >= REPEAT_PERIOD_NS
+                    sent_stamp != stamp || now_ns.saturating_sub(sent_at) >= REPEAT_AFTER_NS
                 });
                 if !std::mem::replace(&mut self.unlocked, true) {
                     self.last_sent = Some((stamp, now_ns));
@@ -201,7 +211,9 @@ pub const UDP_SILENCE_TIMEOUT: Duration = Duration::from_secs(1);
 pub async fn connect_uri(uri: &str, timeout: Duration) -> Result<Crazyflie, RadioError> {
     if uri.starts_with("udp://") {
         let link = crate::udp_link::UdpLink::open(uri, UDP_SILENCE_TIMEOUT).await?;
-        return connect_link(crazyflie_link::Connection::new(Box::new(link)), timeout).await;
+        return connect_link(crazyflie_link::Connection::new(Box::new(link)), timeout)
+            .await
+            .map_err(|e| RadioError::NoAnswer { uri: uri.to_owned(), reason: e.to_string() });
     }
     if uri.starts_with("radio://") {
         check_usb_device(std::path::Path::new("/sys/bus/usb/devices"), CRAZYRADIO_USB_ID)?;
@@ -399,7 +411,7 @@ mod tests {
         assert_eq!(gate.tick(0, None), Outgoing::Nothing);
         let sp = setpoint(100 * ms, 40000.0);
         assert!(matches!(gate.tick(101 * ms, Some(&sp)), Outgoing::UnlockThen(r) if r.thrust == 40000));
-        assert!(matches!(gate.tick(106 * ms, Some(&sp)), Outgoing::Setpoint(_)), "repeated 5 ms later");
+        assert!(matches!(gate.tick(111 * ms, Some(&sp)), Outgoing::Setpoint(_)), "repeated 10 ms later");
         assert!(matches!(gate.tick(150 * ms, Some(&sp)), Outgoing::Setpoint(_)), "50 ms old is still fresh");
         assert_eq!(gate.tick(150 * ms + 1, Some(&sp)), Outgoing::Stop, "never a setpoint older than 50 ms");
         assert_eq!(gate.tick(160 * ms, Some(&sp)), Outgoing::Nothing);
@@ -411,20 +423,22 @@ mod tests {
     }
 
     #[test]
-    fn a_new_setpoint_goes_at_once_and_an_unchanged_one_is_repeated_at_200_hz() {
+    fn a_new_setpoint_goes_at_once_and_an_unchanged_one_is_repeated_after_10_ms() {
         let mut gate = SetpointGate::default();
         let ms = 1_000_000;
         let first = setpoint(10 * ms, 40000.0);
         assert!(matches!(gate.tick(10 * ms, Some(&first)), Outgoing::UnlockThen(_)));
-        // Polled at 1 kHz: the same sample waits for the 5 ms repeat.
-        for t in 11..15 {
+        // Polled at 1 kHz: a late controller tick (7 ms) adds no packet.
+        for t in 11..17 {
             assert_eq!(gate.tick(t * ms, Some(&first)), Outgoing::Nothing, "{t} ms");
         }
-        assert!(matches!(gate.tick(15 * ms, Some(&first)), Outgoing::Setpoint(_)), "repeated after 5 ms");
-        // A new sample goes at the next poll, whatever the phase.
-        let second = setpoint(16 * ms, 41000.0);
-        assert!(matches!(gate.tick(16 * ms, Some(&second)), Outgoing::Setpoint(r) if r.thrust == 41000));
-        assert_eq!(gate.tick(17 * ms, Some(&second)), Outgoing::Nothing);
+        let late = setpoint(17 * ms, 41000.0);
+        assert!(matches!(gate.tick(17 * ms, Some(&late)), Outgoing::Setpoint(r) if r.thrust == 41000));
+        for t in 18..27 {
+            assert_eq!(gate.tick(t * ms, Some(&late)), Outgoing::Nothing, "{t} ms");
+        }
+        // Nothing newer for 10 ms (a dead controller): sent again while fresh.
+        assert!(matches!(gate.tick(27 * ms, Some(&late)), Outgoing::Setpoint(_)), "repeated after 10 ms");
     }
 
     #[test]

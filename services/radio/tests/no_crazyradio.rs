@@ -1,4 +1,4 @@
-//! The `radio` process with no Crazyradio to use: it fails at once, saying
+//! The `radio` process with no Crazyradio (or no SITL) to use: it fails at once, saying
 //! so and how to check the udev rule. Dongle 7 stands for a missing one, so the
 //! test behaves the same on a lab PC with a Crazyradio plugged in.
 
@@ -20,4 +20,19 @@ fn without_a_crazyradio_the_process_fails_within_5_s_naming_the_udev_rule() {
     assert!(elapsed < Duration::from_secs(5), "took {elapsed:?}");
     assert!(stderr.contains("no Crazyradio found") && stderr.contains("99-crazyflie.rules"), "{stderr}");
     assert!(!stderr.contains("panicked"), "{stderr}");
+}
+
+#[test]
+fn with_nothing_listening_a_udp_link_fails_at_once_naming_the_sitl() {
+    let port = std::net::UdpSocket::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    let started = Instant::now();
+    let out = Command::new(env!("CARGO_BIN_EXE_radio"))
+        .args(["--uri", &format!("udp://127.0.0.1:{port}"), "--connect-timeout-s", "4"])
+        .env("FLIGHTSTACK_IOX_PREFIX", format!("radio_no_sitl_{}", std::process::id()))
+        .output()
+        .expect("run radio");
+    let said = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(!out.status.success(), "{said}");
+    assert!(started.elapsed() < Duration::from_secs(5), "took {:?}", started.elapsed());
+    assert!(said.contains("no Crazyflie answered") && said.contains("sim-crazyflie"), "{said}");
 }
