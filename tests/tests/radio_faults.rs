@@ -149,7 +149,10 @@ fn setpoints(uplink: &[UplinkRecord]) -> Vec<(UplinkRecord, LegacyPacket)> {
 /// For every setpoint handed to the link except the zero-thrust unlocks,
 /// its age at hand-off: the newest bus setpoint with the same bytes
 /// published before it. Panics on a setpoint that never was on the bus.
+/// The recorder subscribes while the others start, so what went out in the
+/// first 50 ms of its recording may come from samples before it and is left out.
 fn hand_off_ages_ns(uplink: &[UplinkRecord], bus: &[AttitudeSetpoint]) -> Vec<(u64, u64)> {
+    let recorded_from_ns = bus.iter().map(|sp| sp.header.timestamp_ns).min().expect("setpoints recorded");
     let mut published: HashMap<[u8; 14], Vec<u64>> = HashMap::new();
     for sp in bus {
         published
@@ -159,7 +162,9 @@ fn hand_off_ages_ns(uplink: &[UplinkRecord], bus: &[AttitudeSetpoint]) -> Vec<(u
     }
     setpoints(uplink)
         .into_iter()
-        .filter(|(_, p)| *p != LegacyPacket::from_rpyt(&radio::convert::Rpyt::UNLOCK))
+        .filter(|(r, p)| {
+            r.handed_ns > recorded_from_ns + MAX_AGE_NS && *p != LegacyPacket::from_rpyt(&radio::convert::Rpyt::UNLOCK)
+        })
         .map(|(r, p)| {
             let stamps = published.get(&p.to_bytes()).unwrap_or_else(|| panic!("{p:?} was never on the bus"));
             let stamp = stamps.iter().filter(|&&t| t <= r.handed_ns).max().expect("published before it was sent");

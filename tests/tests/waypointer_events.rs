@@ -1,5 +1,5 @@
 //! The waypointer process starts its mission at the first tracked pose and
-//! obeys land-now and emergency-stop events.
+//! obeys land-now (sent with `flightstack event`) and emergency-stop events.
 
 #[allow(dead_code)] // not every test binary uses every helper
 mod common;
@@ -46,7 +46,9 @@ fn the_waypointer_lands_now_and_stops_on_events() {
     assert!(first.phase().is_ok());
 
     std::thread::sleep(Duration::from_millis(500));
-    events.publish(FlightEvent::new(SampleHeader::now(0), FlightEventKind::LandNow, std::process::id())).unwrap();
+    // Land now as a user sends it.
+    let sent = bus.command("flightstack").args(["event", "land-now"]).output().unwrap();
+    assert!(sent.status.success(), "{}", String::from_utf8_lossy(&sent.stderr));
     let landing = wait_for(&commands, |c| c.segment_id == waypointer::LAND_NOW_SEGMENT_ID);
     assert_eq!(landing.phase(), Ok(FlightPhase::Landing));
     assert!((landing.position_m[2] - start[2]).abs() < 1e-9, "lands on the start height: {landing:?}");
