@@ -37,11 +37,16 @@ fn the_waypointer_lands_now_and_stops_on_events() {
     let events = open_publisher::<FlightEvent>(&node, "cf1").unwrap();
     let commands = open_subscriber::<PositionCommand>(&node, "cf1").unwrap();
 
-    // No command before the first tracked pose; then the mission from there.
+    // No command before the resting vehicle's poses were averaged; then the
+    // mission from their mean (here ±0.5 mm of noise on the height).
     std::thread::sleep(Duration::from_millis(300));
     assert!(commands.latest().unwrap().is_none());
     let start = [0.5, -0.5, 0.02];
-    poses.publish(Pose::new(SampleHeader::now(0), start, [1.0, 0.0, 0.0, 0.0], 1, true, 0.0)).unwrap();
+    for i in 0..(waypointer::START_POSES as u32 + 20) {
+        let noisy = [start[0], start[1], start[2] + if i % 2 == 0 { 0.0005 } else { -0.0005 }];
+        poses.publish(Pose::new(SampleHeader::now(i.into()), noisy, [1.0, 0.0, 0.0, 0.0], 1, true, 0.0)).unwrap();
+        std::thread::sleep(Duration::from_millis(8));
+    }
     let first = wait_for(&commands, |_| true);
     assert!(first.phase().is_ok());
 
@@ -51,7 +56,7 @@ fn the_waypointer_lands_now_and_stops_on_events() {
     assert!(sent.status.success(), "{}", String::from_utf8_lossy(&sent.stderr));
     let landing = wait_for(&commands, |c| c.segment_id == waypointer::LAND_NOW_SEGMENT_ID);
     assert_eq!(landing.phase(), Ok(FlightPhase::Landing));
-    assert!((landing.position_m[2] - start[2]).abs() < 1e-9, "lands on the start height: {landing:?}");
+    assert!((landing.position_m[2] - start[2]).abs() < 1e-4, "lands on the mean start height: {landing:?}");
 
     events.publish(FlightEvent::new(SampleHeader::now(1), FlightEventKind::EmergencyStop, std::process::id())).unwrap();
     let stopped = wait_for(&commands, |c| c.segment_id == waypointer::EMERGENCY_STOP_SEGMENT_ID);

@@ -10,6 +10,8 @@
 //!   ([`MissionRunner::land_now`], [`MissionRunner::emergency_stop`]), and
 //!   places every segment in time ([`MissionRunner::sections`]) so a flight
 //!   can be sliced into take-offs and landings.
+//! * [`StartPoseEstimate`] averages the resting vehicle's first poses into
+//!   the mission's [`StartPose`].
 //!
 //! Commands are steps, as the thesis flew them; the controller's reference
 //! model shapes them, so the velocity feed-forward is zero. Frames: world ENU,
@@ -22,6 +24,7 @@
 mod error;
 mod mission;
 mod runner;
+mod start_pose;
 
 pub use error::{MissionError, Place, SegmentRef};
 pub use mission::{Action, Mission, Segment, SegmentKind, MAX_HEIGHT_M, MAX_SEGMENTS};
@@ -29,3 +32,4 @@ pub use runner::{
     MissionRunner, Section, Setpoint, StartPose, DEFAULT_LAND_NOW_DURATION_S, EMERGENCY_STOP_SEGMENT_ID,
     LAND_NOW_SEGMENT_ID,
 };
+pub use start_pose::{StartPoseEstimate, START_POSES};

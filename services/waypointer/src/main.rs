@@ -1,5 +1,6 @@
-//! `waypointer`: the mission runner as a process. Waits for the first
-//! tracked `<vehicle>/pose` (the start pose), then publishes
+//! `waypointer`: the mission runner as a process. Averages the resting
+//! vehicle's first [`START_POSES`] tracked `<vehicle>/pose`s into the start
+//! pose (one sample would put its noise into every commanded height), then publishes
 //! `<vehicle>/position-command` at 50 Hz on an absolute-deadline loop from
 //! [`MissionRunner`], obeying land-now and emergency-stop events from
 //! `<vehicle>/events`.
@@ -13,7 +14,7 @@ use ipc_types::{
     SampleHeader,
 };
 use runtime::DeadlineTimer;
-use waypointer::{Mission, MissionRunner, StartPose};
+use waypointer::{Mission, MissionRunner, StartPoseEstimate, START_POSES};
 
 /// Command line of the `waypointer` process.
 #[derive(Debug, Parser)]
@@ -46,20 +47,26 @@ fn main() -> anyhow::Result<()> {
     let events = open_subscriber::<FlightEvent>(&node, &args.vehicle.name)?;
     let commands = open_publisher::<PositionCommand>(&node, &args.vehicle.name)?;
 
-    tracing::info!(mission = %args.mission.display(), duration_s = mission.duration_s(), "waiting for the first pose");
-    let start = loop {
+    tracing::info!(
+        mission = %args.mission.display(),
+        duration_s = mission.duration_s(),
+        "waiting for {START_POSES} tracked poses of the resting vehicle"
+    );
+    let mut resting = StartPoseEstimate::default();
+    while resting.count() < START_POSES {
         if runtime::shutdown::requested() {
             return Ok(());
         }
-        match poses.latest()? {
-            Some(pose) if pose.is_tracking_valid() => break pose,
-            _ => std::thread::sleep(Duration::from_millis(5)),
-        }
-    };
-    let [x_m, y_m, ground_z_m] = start.position_m;
-    let mut runner =
-        MissionRunner::new(mission, StartPose { x_m, y_m, yaw_rad: yaw_of(&start.orientation_wxyz), ground_z_m });
-    tracing::info!(x_m, y_m, ground_z_m, "mission started");
+        poses.drain(|pose| {
+            if pose.is_tracking_valid() {
+                resting.add(pose.position_m, yaw_of(&pose.orientation_wxyz));
+            }
+        })?;
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let start = resting.estimate().expect("poses were averaged");
+    let mut runner = MissionRunner::new(mission, start);
+    tracing::info!(x_m = start.x_m, y_m = start.y_m, ground_z_m = start.ground_z_m, "mission started");
 
     let mut timer = DeadlineTimer::at_rate_hz(args.rate_hz);
     let mut sequence = 0u64;
