@@ -67,24 +67,34 @@ fn the_radio_over_the_simulated_link_tracks_the_mission_like_sim_plant() {
     assert!((setpoint_hz - 200.0).abs() <= 2.0, "setpoints at {setpoint_hz} Hz");
 
     // Steady-state errors are a fraction of a millimetre, under the
-    // motion-capture noise: there they count as equal within 1 mm.
+    // motion-capture noise: there they count as equal within 1 mm. And one
+    // flight has five sections a side: the take-off MSE scatters about 35 %
+    // from take-off to take-off in either profile, so where two standard
+    // errors of the difference exceed 20 %, the difference must stay inside
+    // those (a systematic gap that size would still show).
     const SSE_FLOOR_CM: f64 = 0.1;
     let mut table = String::new();
     let mut outside = Vec::new();
     for section in ["takeoff", "landing"] {
         for (index, floor) in [("sse_cm", SSE_FLOOR_CM), ("mse_1e4", 0.0), ("rise_s", 0.0), ("overshoot_pct", 0.0)] {
-            let value = |summary: &serde_json::Value| {
+            let stat = |summary: &serde_json::Value| {
                 let stat = &summary["vehicles"]["cf1"]["tracking"][section][index];
                 assert_eq!(stat["n"], 5, "{section} {index}: five sections scored: {stat}");
-                stat["mean"].as_f64().unwrap()
+                let (mean, std) = (stat["mean"].as_f64().unwrap(), stat["std"].as_f64().unwrap());
+                (mean, std / 5f64.sqrt())
             };
-            let (over_radio, over_plant) = (value(&radio), value(&plant));
-            table += &format!("{section:<8} {index:<14} radio {over_radio:>8.3}  sim-plant {over_plant:>8.3}\n");
-            if (over_radio - over_plant).abs() > (0.2 * over_plant.abs()).max(floor) {
+            let ((over_radio, se_radio), (over_plant, se_plant)) = (stat(&radio), stat(&plant));
+            let two_se = 2.0 * se_radio.hypot(se_plant);
+            let allowed = (0.2 * over_plant.abs()).max(floor).max(two_se);
+            table += &format!(
+                "{section:<8} {index:<14} radio {over_radio:>8.3}  sim-plant {over_plant:>8.3}  allowed ±{allowed:.3} \
+                 (2 SE {two_se:.3})\n"
+            );
+            if (over_radio - over_plant).abs() > allowed {
                 outside.push(format!("{section} {index}"));
             }
         }
     }
     eprint!("{table}");
-    assert!(outside.is_empty(), "more than 20 % apart: {outside:?}\n{table}");
+    assert!(outside.is_empty(), "apart by more than allowed: {outside:?}\n{table}");
 }
