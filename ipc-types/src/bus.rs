@@ -111,13 +111,14 @@ pub fn open_subscriber<T: Payload>(node: &Node<ipc::Service>, vehicle: &str) -> 
 }
 
 impl<T: Payload> StreamPublisher<T> {
-    /// Sends `sample` to every subscriber, then notifies every listener.
+    /// Sends `sample` to every subscriber, then notifies every listener;
+    /// returns how many subscribers got it.
     ///
     /// A sample with a non-finite float is refused ([`BusError::NonFinite`])
     /// and nothing is sent. On the events stream a subscriber whose queue
     /// stays full for 20 ms does not get the sample and this returns an error;
     /// the other subscribers still get it and are notified.
-    pub fn publish(&self, sample: T) -> Result<(), BusError> {
+    pub fn publish(&self, sample: T) -> Result<usize, BusError> {
         if !sample.is_finite() {
             return Err(BusError::NonFinite { service: self.service.clone(), sample: format!("{sample:?}") });
         }
@@ -126,9 +127,9 @@ impl<T: Payload> StreamPublisher<T> {
         // Wake the listeners even if one subscriber could not be served: the
         // others did receive the sample.
         let notified = self.notifier.notify();
-        sent.map_err(ipc_error(&self.service, "send sample"))?;
+        let delivered = sent.map_err(ipc_error(&self.service, "send sample"))?;
         notified.map_err(ipc_error(&self.service, "notify listeners"))?;
-        Ok(())
+        Ok(delivered)
     }
 
     /// The iceoryx2 service name, `<vehicle>/<stream>`.

@@ -1,7 +1,8 @@
 //! Motion capture as OptiTrack Motive serves it: NatNet 3.1 frame-of-data
 //! datagrams (message id 7) holding rigid bodies in Motive's Y-up frame, so
 //! the simulator's `mocap` consumer runs exactly as in the lab. Pure bytes,
-//! no I/O; the `sim-plant` binary sends them over UDP.
+//! no I/O; the `sim-plant` binary and the radio's simulated Crazyflie send
+//! them over UDP.
 
 use nalgebra::{UnitQuaternion, Vector3};
 

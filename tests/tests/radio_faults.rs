@@ -23,7 +23,7 @@ const MS: u64 = 1_000_000;
 /// on two cores would measure the machine, not the radio.
 static ONE_FLIGHT_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 /// The radio's setpoint age limit, ns.
-const MAX_AGE_NS: u64 = 50 * MS;
+const MAX_AGE_NS: u64 = radio::service::MAX_SETPOINT_AGE_NS;
 
 /// Which simulated Crazyflie the radio flies.
 enum Link<'a> {
@@ -173,6 +173,16 @@ fn hand_off_ages_ns(uplink: &[UplinkRecord], bus: &[AttitudeSetpoint]) -> Vec<(u
         .collect()
 }
 
+/// The mean rate of events at `times_ns`, Hz.
+fn rate_hz(times_ns: &[u64]) -> f64 {
+    (times_ns.len() - 1) as f64 / ((times_ns[times_ns.len() - 1] - times_ns[0]) as f64 * 1e-9)
+}
+
+/// Setpoints that reached the link more than the age limit after they were handed over.
+fn arrived_late(uplink: &[UplinkRecord]) -> Vec<(UplinkRecord, LegacyPacket)> {
+    setpoints(uplink).into_iter().filter(|(r, _)| r.arrived_ns - r.handed_ns > MAX_AGE_NS).collect()
+}
+
 fn airborne(uplink: &[UplinkRecord]) -> bool {
     let thrusts: Vec<u16> = setpoints(uplink).iter().rev().take(200).map(|(_, p)| p.thrust).collect();
     thrusts.len() == 200 && thrusts.iter().all(|&t| t > 42000)
@@ -219,12 +229,45 @@ fn a_one_second_link_drop_reconnects_and_never_sends_a_stale_setpoint() {
     // Nor did any arrive stale: the radio stops handing setpoints over once
     // the log blocks stop (50 ms), and after 500 ms drops the connection
     // with whatever waited in the link's queue.
-    let late = setpoints(&uplink).iter().filter(|(r, _)| r.arrived_ns - r.handed_ns > MAX_AGE_NS).count();
+    let late = arrived_late(&uplink).len();
     assert_eq!(late, 0, "{late} setpoints waited out the outage in the link's queue");
 
     // Shutdown: a stop setpoint and notify_setpoint_stop are the last packets.
     let tail: Vec<_> = uplink.iter().rev().take(2).map(|r| r.packet).collect();
     assert_eq!(tail, [Uplink::NotifySetpointStop(0), Uplink::Stop]);
+}
+
+#[test]
+fn a_short_link_drop_queues_only_the_first_50_ms_and_keeps_the_connection() {
+    let _flight = ONE_FLIGHT_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let bus = Bus::new("radioblip");
+    let dir = scratch("radioblip");
+    let flight =
+        RadioFlight::start(&bus, &dir, Link::InProcess(&["--sim-drop-link-at-s", "8", "--sim-drop-link-for-s", "0.3"]));
+    std::thread::sleep(Duration::from_secs(11));
+    let (uplink, bus) = flight.stop();
+
+    // 300 ms is below the radio's 500 ms and crazyflie-link's 1 s: the same connection flies on.
+    let yaw_mode_writes = uplink.iter().filter(|r| r.packet == Uplink::ParamWrite(0, 1)).count();
+    assert_eq!(yaw_mode_writes, 1, "no reconnect");
+    // What the radio handed over before it saw the stall waited in the
+    // link's queue and arrived late: all of it from the first 50 ms (plus a
+    // poll) of the outage, then nothing until the log blocks came back.
+    let late = arrived_late(&uplink);
+    eprintln!("{} setpoints queued into the outage", late.len());
+    assert!(!late.is_empty(), "the simulated link holds packets while down");
+    let handed: Vec<u64> = late.iter().map(|(r, _)| r.handed_ns).collect();
+    let window_ms = (handed[handed.len() - 1] - handed[0]) as f64 / 1e6;
+    assert!(
+        window_ms <= 60.0 && late.len() <= 12,
+        "{} setpoints over {window_ms:.1} ms went into the queue",
+        late.len()
+    );
+    let back = late.last().unwrap().0.arrived_ns;
+    let fresh = setpoints(&uplink).into_iter().find(|(r, _)| r.arrived_ns > back).expect("setpoints after the outage");
+    assert!(fresh.0.arrived_ns - fresh.0.handed_ns <= MAX_AGE_NS, "then fresh ones");
+    let oldest = hand_off_ages_ns(&uplink, &bus).iter().map(|&(_, age)| age).max().unwrap();
+    assert!(oldest <= MAX_AGE_NS, "a setpoint {} ms old was handed over", oldest / MS);
 }
 
 #[test]
@@ -288,7 +331,6 @@ fn an_emergency_stop_event_reaches_the_link_within_10_ms() {
     // While it flew: setpoints at 200 Hz, external poses at the mocap rate, the unlock first.
     let flown: Vec<_> = setpoints(&uplink).into_iter().filter(|(r, _)| r.arrived_ns < stop.arrived_ns).collect();
     assert_eq!(flown[0].1, LegacyPacket::from_rpyt(&radio::convert::Rpyt::UNLOCK), "the thrust unlock first");
-    let rate = |times: &[u64]| (times.len() - 1) as f64 / ((times[times.len() - 1] - times[0]) as f64 * 1e-9);
     let setpoint_times: Vec<u64> = flown.iter().map(|(r, _)| r.handed_ns).skip(100).collect();
     let pose_times: Vec<u64> = uplink
         .iter()
@@ -296,7 +338,7 @@ fn an_emergency_stop_event_reaches_the_link_within_10_ms() {
         .map(|r| r.handed_ns)
         .skip(100)
         .collect();
-    let (setpoint_hz, pose_hz) = (rate(&setpoint_times), rate(&pose_times));
+    let (setpoint_hz, pose_hz) = (rate_hz(&setpoint_times), rate_hz(&pose_times));
     eprintln!("setpoints {setpoint_hz:.2} Hz, external poses {pose_hz:.2} Hz");
     assert!((setpoint_hz - 200.0).abs() <= 5.0, "setpoints at {setpoint_hz:.2} Hz");
     assert!((pose_hz - 120.0).abs() <= 5.0, "external poses at {pose_hz:.2} Hz");
@@ -317,7 +359,7 @@ fn the_radio_flies_over_the_cflib_udp_protocol_as_to_a_firmware_sitl() {
     let oldest = ages.iter().map(|&(_, age)| age).max().unwrap();
     assert!(oldest <= MAX_AGE_NS, "a setpoint {} ms old was sent", oldest / MS);
     let times: Vec<u64> = ages.iter().map(|&(at, _)| at).skip(100).collect();
-    let rate = (times.len() - 1) as f64 / ((times[times.len() - 1] - times[0]) as f64 * 1e-9);
+    let rate = rate_hz(&times);
     eprintln!("over UDP: {} setpoints at {rate:.2} Hz, the oldest {:.1} ms old", ages.len(), oldest as f64 / 1e6);
     assert!((rate - 200.0).abs() <= 5.0, "setpoints at {rate:.2} Hz over UDP");
     let tail: Vec<_> = uplink.iter().rev().take(2).map(|r| r.packet).collect();

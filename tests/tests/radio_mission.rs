@@ -70,8 +70,9 @@ fn the_radio_over_the_simulated_link_tracks_the_mission_like_sim_plant() {
     // motion-capture noise: there they count as equal within 1 mm. And one
     // flight has five sections a side: the take-off MSE scatters about 35 %
     // from take-off to take-off in either profile, so where two standard
-    // errors of the difference exceed 20 %, the difference must stay inside
-    // those (a systematic gap that size would still show).
+    // errors of the difference exceed 20 %, those are allowed. The standard
+    // error is sim-plant's, taken for both sides, so a radio that flew
+    // noisier would not widen its own bound.
     const SSE_FLOOR_CM: f64 = 0.1;
     let mut table = String::new();
     let mut outside = Vec::new();
@@ -83,8 +84,8 @@ fn the_radio_over_the_simulated_link_tracks_the_mission_like_sim_plant() {
                 let (mean, std) = (stat["mean"].as_f64().unwrap(), stat["std"].as_f64().unwrap());
                 (mean, std / 5f64.sqrt())
             };
-            let ((over_radio, se_radio), (over_plant, se_plant)) = (stat(&radio), stat(&plant));
-            let two_se = 2.0 * se_radio.hypot(se_plant);
+            let ((over_radio, _), (over_plant, se_plant)) = (stat(&radio), stat(&plant));
+            let two_se = 2.0 * se_plant * std::f64::consts::SQRT_2;
             let allowed = (0.2 * over_plant.abs()).max(floor).max(two_se);
             table += &format!(
                 "{section:<8} {index:<14} radio {over_radio:>8.3}  sim-plant {over_plant:>8.3}  allowed ±{allowed:.3} \

@@ -1,4 +1,4 @@
-//! The waypointer process starts its mission at the first tracked pose and
+//! The waypointer process starts its mission from the resting vehicle's averaged poses and
 //! obeys land-now (sent with `flightstack event`) and emergency-stop events.
 
 #[allow(dead_code)] // not every test binary uses every helper

@@ -11,6 +11,8 @@
 //! * [`udp_link`]: `udp://`, cflib's UDP driver protocol (firmware SITL), and
 //!   [`link_status`], the open/closed state our links share.
 
+#![warn(missing_docs)]
+
 pub mod convert;
 pub mod downlink;
 pub mod link_status;

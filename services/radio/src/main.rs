@@ -27,6 +27,7 @@ use radio::convert::external_pose_args;
 use radio::downlink::DownlinkWatch;
 use radio::service::{self, LinkHealth, Outgoing, SetpointGate, TelemetryAssembler, POLL_RATE_HZ};
 use radio::sim_vehicle_args::SimVehicleArgs;
+use tokio::sync::mpsc::error::TrySendError;
 
 /// Command line of the `radio` process.
 #[derive(Debug, Parser)]
@@ -34,14 +35,17 @@ use radio::sim_vehicle_args::SimVehicleArgs;
 struct Args {
     #[command(flatten)]
     vehicle: runtime::VehicleArg,
-    /// Crazyflie URI (`radio://0/80/2M/E7E7E7E7E7`), or `sim://` for the link-level simulated Crazyflie.
+    /// Crazyflie URI: `radio://0/80/2M/E7E7E7E7E7` (Crazyradio), `usb://0`,
+    /// `udp://127.0.0.1:19850` (a firmware SITL or sim-crazyflie), or `sim://`
+    /// (the link-level simulated Crazyflie in this process).
     #[arg(long, default_value = "radio://0/80/2M/E7E7E7E7E7")]
     uri: String,
     /// Timeout of each connect-time wait, s.
     #[arg(long, default_value_t = 4.0)]
     connect_timeout_s: f64,
-    /// Log block period, ms (10 = 100 Hz).
-    #[arg(long, default_value_t = 10)]
+    /// Log block period, ms: 10 (100 Hz) to 16; the blocks are how the radio
+    /// tells a stalled link within 50 ms.
+    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u64).range(10..=radio::downlink::MAX_LOG_PERIOD_MS))]
     log_period_ms: u64,
     /// Motion-capture rigid body forwarded as external pose (any with 0).
     #[arg(long, default_value_t = 0)]
@@ -96,7 +100,7 @@ struct Counters {
 enum SessionEnd {
     /// SIGINT/SIGTERM: stop packets sent.
     Shutdown,
-    /// The link closed or a send failed: reconnect.
+    /// The link closed, a send failed or no log block came for 500 ms: reconnect.
     LinkLost(String),
 }
 
@@ -129,9 +133,10 @@ async fn run(args: &Args) -> anyhow::Result<()> {
     let mut counters = Counters::default();
     let mut connected_once = false;
     // The bus is opened once the vehicle answered: a failed first connect touches no shared memory.
-    let mut bus_node = None;
+    let mut bus_node: Option<(ipc_types::BusNode, Bus)> = None;
     while !runtime::shutdown::requested() {
         tracing::info!(uri = %args.uri, "connecting");
+        let stopped_for_good = gate.emergency_stopped();
         let connecting = async {
             let cf = match &sim_handle {
                 Some(handle) => {
@@ -140,6 +145,10 @@ async fn run(args: &Args) -> anyhow::Result<()> {
                 }
                 None => service::connect_uri(&args.uri, timeout).await?,
             };
+            if stopped_for_good {
+                // An emergency stop may have been lost with the old link: first thing on the new one.
+                service::within("emergency stop", timeout, cf.supervisor.send_emergency_stop()).await?;
+            }
             let (info, logs) = service::configure(&cf, args.log_period_ms, timeout).await?;
             Ok::<_, service::RadioError>((cf, info, logs))
         };
@@ -150,6 +159,12 @@ async fn run(args: &Args) -> anyhow::Result<()> {
             Err(e) => {
                 tracing::warn!("reconnect failed: {e}; retrying (no setpoint is sent meanwhile)");
                 tokio::time::sleep(Duration::from_millis(200)).await;
+                // Events keep coming meanwhile: an emergency stop goes out first on the new link.
+                if let Some((_, bus)) = &bus_node {
+                    if emergency_requested(&bus.events)? {
+                        gate.emergency_stop();
+                    }
+                }
                 continue;
             }
         };
@@ -170,13 +185,23 @@ async fn run(args: &Args) -> anyhow::Result<()> {
         if let Some(tick_tx) = tick_tx.take() {
             std::thread::spawn(move || {
                 let mut timer = runtime::DeadlineTimer::at_rate_hz(POLL_RATE_HZ);
-                while tick_tx.blocking_send(timer.wait()).is_ok() {}
+                // Ticks nobody takes (while reconnecting) are dropped, not queued.
+                while !matches!(tick_tx.try_send(timer.wait()), Err(TrySendError::Closed(_))) {}
             });
         }
         let Some((_, bus)) = &bus_node else { unreachable!("the bus was opened above") };
         tracing::info!(firmware = %info.firmware, "connected; absolute-yaw mode, log blocks every {} ms", args.log_period_ms);
         gate.new_link();
-        match session(args, bus, &cf, logs, &mut ticks, &mut gate, &mut counters).await? {
+        while ticks.try_recv().is_ok() {}
+        let ended = match session(args, bus, &cf, logs, &mut ticks, &mut gate, &mut counters).await {
+            Ok(ended) => ended,
+            Err(e) => {
+                // A bus error ends the process, never without the stop packets.
+                let _ = tokio::time::timeout(Duration::from_millis(500), service::stop(&cf)).await;
+                return Err(e);
+            }
+        };
+        match ended {
             SessionEnd::Shutdown => {
                 let _ = tokio::time::timeout(Duration::from_millis(500), async {
                     // Give the uplink task time to flush the stop packets, then close the link.
@@ -205,6 +230,20 @@ async fn run(args: &Args) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Drains `events`; whether an emergency stop or a disarm was among them.
+fn emergency_requested(events: &ipc_types::StreamSubscriber<FlightEvent>) -> anyhow::Result<bool> {
+    let mut stop = false;
+    events.drain(|event| match event.kind() {
+        Ok(FlightEventKind::EmergencyStop | FlightEventKind::Disarm) => stop = true,
+        Ok(kind) => tracing::info!(?kind, "event (the controller and waypointer act on it)"),
+        Err(e) => tracing::warn!("bad event: {e}"),
+    })?;
+    Ok(stop)
+}
+
+/// While emergency-stopped, the supervisor's emergency stop is sent again this often, ns.
+const EMERGENCY_REPEAT_NS: u64 = 100_000_000;
+
 /// One connection's life: setpoints, poses, events, log blocks,
 /// until shutdown (stop packets sent) or the link is lost.
 async fn session(
@@ -225,9 +264,10 @@ async fn session(
     // The echo round trip is measured beside the loop, so a slow answer never holds a setpoint back.
     type Ping<'a> = std::pin::Pin<Box<dyn std::future::Future<Output = Option<f64>> + Send + 'a>>;
     let no_ping = || -> Ping<'_> { Box::pin(std::future::pending()) };
-    let mut ping = no_ping();
+    let (mut ping, mut ping_pending) = (no_ping(), false);
     let mut last_index = None;
-    let mut downlink = DownlinkWatch::new(args.log_period_ms, monotonic_now_ns());
+    let mut downlink = DownlinkWatch::new(monotonic_now_ns());
+    let mut last_emergency_ns: Option<u64> = None;
     let mut stalled = false;
     let disconnected = cf.wait_disconnect();
     tokio::pin!(disconnected);
@@ -239,22 +279,23 @@ async fn session(
                 counters.late_ticks += u64::from(tick.lateness_ns * 5 > period_ns);
                 counters.missed_ticks += last_index.map_or(0, |last: u64| tick.index.saturating_sub(last + 1));
                 last_index = Some(tick.index);
-                let mut stop_now = false;
-                bus.events.drain(|event| match event.kind() {
-                    Ok(FlightEventKind::EmergencyStop | FlightEventKind::Disarm) => stop_now = true,
-                    Ok(kind) => tracing::info!(?kind, "event (the controller and waypointer act on it)"),
-                    Err(e) => tracing::warn!("bad event: {e}"),
-                })?;
-                if stop_now {
+                let now_ns = monotonic_now_ns();
+                if emergency_requested(&bus.events)? {
                     gate.emergency_stop();
+                    last_emergency_ns = None;
+                }
+                // Sent at once, then again every 100 ms: a packet lost with the link must not be the only one.
+                if gate.emergency_stopped() && last_emergency_ns.is_none_or(|t| now_ns - t >= EMERGENCY_REPEAT_NS) {
                     if let Err(e) = cf.supervisor.send_emergency_stop().await {
                         return Ok(lost(e));
                     }
-                    tracing::warn!("emergency stop sent; the Crazyflie stays locked until it is restarted");
+                    if last_emergency_ns.is_none() {
+                        tracing::warn!("emergency stop sent; the Crazyflie stays locked until it is restarted");
+                    }
+                    last_emergency_ns = Some(now_ns);
                 }
-                let now_ns = monotonic_now_ns();
                 if downlink.lost(now_ns) {
-                    let silent_ms = downlink.lost_after_ns() / 1_000_000;
+                    let silent_ms = radio::downlink::LOST_NS / 1_000_000;
                     return Ok(SessionEnd::LinkLost(format!("no log block for {silent_ms} ms")));
                 }
                 if downlink.stalled(now_ns) != stalled {
@@ -262,7 +303,7 @@ async fn session(
                     if stalled {
                         tracing::warn!(
                             "no log block for {} ms: link stalled, holding setpoints and poses back",
-                            downlink.stall_after_ns() / 1_000_000
+                            radio::downlink::STALL_NS / 1_000_000
                         );
                     } else {
                         tracing::info!("log blocks again: link back, fresh setpoints only");
@@ -316,15 +357,16 @@ async fn session(
             }
             _ = stats_timer.tick() => {
                 link.quality = cf.link_service.get_statistics().await.link_quality.unwrap_or(1.0);
-                ping = Box::pin(async {
-                    tokio::time::timeout(Duration::from_millis(500), cf.link_service.ping()).await.ok()?.ok()
-                });
+                // One echo at a time (the lib gives up after 1 s): a late answer is never taken for the next one's.
+                if !std::mem::replace(&mut ping_pending, true) {
+                    ping = Box::pin(async { cf.link_service.ping().await.ok() });
+                }
             }
             round_trip_ms = &mut ping => {
                 if let Some(ms) = round_trip_ms {
                     link.latency_ms = ms as f32;
                 }
-                ping = no_ping();
+                (ping, ping_pending) = (no_ping(), false);
             }
         }
     }

@@ -151,9 +151,9 @@ impl SetpointGate {
         self.streaming = false;
     }
 
-    /// Whether setpoints are being sent (a stop is due on shutdown).
-    pub fn streaming(&self) -> bool {
-        self.streaming
+    /// Whether an emergency stop was asked for (it stays so for the process's life).
+    pub fn emergency_stopped(&self) -> bool {
+        self.emergency
     }
 }
 
@@ -448,7 +448,9 @@ mod tests {
         gate.tick(1, Some(&sp));
         gate.emergency_stop();
         assert_eq!(gate.tick(2, Some(&sp)), Outgoing::Nothing);
-        assert!(!gate.streaming());
+        gate.new_link();
+        assert_eq!(gate.tick(3, Some(&sp)), Outgoing::Nothing, "not on a new link either");
+        assert!(gate.emergency_stopped());
     }
 
     #[test]

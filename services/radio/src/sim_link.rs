@@ -133,7 +133,8 @@ pub enum Uplink {
 pub struct Received {
     /// Arrival time.
     pub at: Instant,
-    /// When the lib handed it to the link, ns, CLOCK_MONOTONIC (as bus timestamps).
+    /// When the lib handed it to the link, ns, CLOCK_MONOTONIC (as bus timestamps);
+    /// served over UDP, when the datagram reached `sim-crazyflie`.
     pub handed_ns: u64,
     /// When it arrived, ns, CLOCK_MONOTONIC.
     pub arrived_ns: u64,
@@ -172,14 +173,20 @@ struct State {
     held_yaw_rad: f32,
     last_setpoint: Option<Instant>,
     blocks: BTreeMap<u8, LogBlock>,
-    received: Vec<Received>,
+    /// The newest [`KEPT_UPLINK`] packets received.
+    received: VecDeque<Received>,
     uplink_log: Option<LineWriter<std::fs::File>>,
     link_up: bool,
     link_down_since: Option<Instant>,
     /// Packets handed to the link while it was down, with their hand-off time, ns.
     held: VecDeque<(u64, Packet)>,
+    /// The link is back and `held` is being delivered: new packets queue behind it.
+    draining: bool,
     natnet: Option<NatNetOut>,
 }
+
+/// How many received packets [`SimHandle::uplink`] keeps (about 3 minutes of a flight).
+pub const KEPT_UPLINK: usize = 1 << 16;
 
 /// How long the radio link may lose every packet before the connection
 /// closes (crazyflie-link's default receive timeout).
@@ -232,9 +239,9 @@ pub struct SimCrazyflie {
 pub struct SimHandle(Arc<Shared>);
 
 impl SimHandle {
-    /// Every packet received so far.
+    /// The packets received so far (the newest [`KEPT_UPLINK`]; the uplink log keeps them all).
     pub fn uplink(&self) -> Vec<Received> {
-        self.0.lock().received.clone()
+        self.0.lock().received.iter().copied().collect()
     }
 
     /// Simulated time, s.
@@ -263,17 +270,21 @@ impl SimHandle {
     /// connection closes and the waiting packets are gone) or bring it back
     /// (the waiting packets arrive, late).
     pub fn set_link_up(&self, up: bool) {
-        let held = {
+        {
             let mut s = self.0.lock();
             s.link_up = up;
             s.link_down_since = if up { None } else { s.link_down_since.or(Some(Instant::now())) };
-            if up {
-                std::mem::take(&mut s.held)
-            } else {
-                VecDeque::new()
-            }
-        };
-        for (handed_ns, packet) in held {
+            s.draining = up;
+        }
+        // In order: what the lib hands over meanwhile waits behind the held packets.
+        while up {
+            let next = {
+                let mut s = self.0.lock();
+                let next = if s.link_up { s.held.pop_front() } else { None };
+                s.draining = next.is_some();
+                next
+            };
+            let Some((handed_ns, packet)) = next else { break };
             self.0.handle(packet, handed_ns);
         }
     }
@@ -314,11 +325,12 @@ impl SimCrazyflie {
             held_yaw_rad: 0.0,
             last_setpoint: None,
             blocks: BTreeMap::new(),
-            received: Vec::new(),
+            received: VecDeque::new(),
             uplink_log: None,
             link_up: true,
             link_down_since: None,
             held: VecDeque::new(),
+            draining: false,
             natnet,
         };
         let (tx, _) = mpsc::unbounded_channel();
@@ -474,7 +486,7 @@ impl Shared {
     fn send(&self, packet: Packet, handed_ns: u64) {
         {
             let mut s = self.lock();
-            if !s.link_up {
+            if !s.link_up || s.draining {
                 s.held.push_back((handed_ns, packet));
                 return;
             }
@@ -497,7 +509,10 @@ impl Shared {
                     s.uplink_log = None;
                 }
             }
-            s.received.push(received);
+            if s.received.len() == KEPT_UPLINK {
+                s.received.pop_front();
+            }
+            s.received.push_back(received);
         };
         match (port, channel, data.first().copied()) {
             (PLATFORM_PORT, 1, Some(0)) => self.reply(PLATFORM_PORT, 1, vec![0, PROTOCOL_VERSION]),

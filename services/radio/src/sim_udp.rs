@@ -2,9 +2,11 @@
 //! cflib's UDP driver ([`crate::udp_link`]): the `sim-crazyflie` process, so
 //! the radio's `udp://` link is flown end to end without hardware.
 //!
-//! One client at a time: a datagram from a new address (or a hello) opens a
-//! new connection to the vehicle and closes the old one, as a reconnect does;
-//! a goodbye closes it.
+//! One client at a time: a hello (or, with no client connected, any
+//! datagram, as the Python cflib's UDP driver sends none) opens a new
+//! connection to the vehicle and closes the old one, as a reconnect does; a
+//! goodbye closes it. Datagrams from other addresses are ignored, so a
+//! scanning client does not knock a flying one off.
 
 use std::net::SocketAddr;
 use std::sync::Arc;
@@ -35,26 +37,30 @@ pub async fn serve(socket: UdpSocket, vehicle: SimHandle) -> std::io::Result<()>
     let mut buf = [0u8; MAX_DATAGRAM];
     loop {
         let (n, from) = socket.recv_from(&mut buf).await?;
-        let Some(&header) = buf[..n].first() else { continue };
-        if header == GOODBYE {
+        let datagram = &buf[..n];
+        if datagram.is_empty() {
+            continue;
+        }
+        let (hello, goodbye) = (datagram == [HELLO], datagram == [GOODBYE]);
+        if goodbye {
             if client.as_ref().is_some_and(|c| c.addr == from) {
                 tracing::info!(%from, "client said goodbye");
                 client = None;
             }
             continue;
         }
-        if header == HELLO || client.as_ref().is_none_or(|c| c.addr != from) {
+        if hello || client.is_none() {
             tracing::info!(%from, "client connected");
             let link = Arc::new(vehicle.connect());
             let downlink = tokio::spawn(send_downlink(link.clone(), socket.clone(), from));
             client = Some(Client { addr: from, link, downlink });
         }
-        if header == HELLO {
+        if hello {
             continue;
         }
-        if let Some(c) = &client {
+        if let Some(c) = client.as_ref().filter(|c| c.addr == from) {
             // The simulated link refuses packets only once closed; the next datagram reconnects.
-            if c.link.send_packet(Packet::from(buf[..n].to_vec())).await.is_err() {
+            if c.link.send_packet(Packet::from(datagram.to_vec())).await.is_err() {
                 client = None;
             }
         }

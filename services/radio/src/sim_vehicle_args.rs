@@ -29,7 +29,7 @@ pub struct SimVehicleArgs {
 }
 
 impl SimVehicleArgs {
-    /// Starts the simulated Crazyflie (inside a tokio runtime) on the floor,
+    /// Starts the simulated Crazyflie on the floor (its physics on a thread of its own),
     /// its motion capture naming `rigid_body_id` (1 if 0).
     pub fn start(&self, rigid_body_id: i32) -> anyhow::Result<(SimCrazyflie, SimHandle)> {
         let plant = match &self.plant {

@@ -52,6 +52,10 @@ pub struct UdpLink {
     socket: UdpSocket,
     status: LinkStatus,
     timeout: Duration,
+    /// When the last datagram came (the open counts as one): the silence
+    /// deadline outlives each `recv_packet` call, which crazyflie-lib's
+    /// dispatcher cancels every 200 ms.
+    last_heard: std::sync::Mutex<tokio::time::Instant>,
 }
 
 /// The `host:port` of a `udp://host:port[/...]` URI.
@@ -77,7 +81,8 @@ impl UdpLink {
         let socket = UdpSocket::bind(local).await.map_err(io)?;
         socket.connect(addr).await.map_err(io)?;
         socket.send(&[HELLO]).await.map_err(io)?;
-        Ok(Self { socket, status: LinkStatus::open(), timeout })
+        let last_heard = std::sync::Mutex::new(tokio::time::Instant::now());
+        Ok(Self { socket, status: LinkStatus::open(), timeout, last_heard })
     }
 
     fn fail(&self, reason: String) -> crazyflie_link::Error {
@@ -119,14 +124,20 @@ impl ConnectionTrait for UdpLink {
 
     async fn recv_packet(&self) -> crazyflie_link::error::Result<Packet> {
         let mut buf = [0u8; MAX_DATAGRAM];
+        let last_heard = || *self.last_heard.lock().unwrap_or_else(|e| e.into_inner());
         loop {
+            let deadline = last_heard() + self.timeout;
             tokio::select! {
-                received = tokio::time::timeout(self.timeout, self.socket.recv(&mut buf)) => match received {
+                received = tokio::time::timeout_at(deadline, self.socket.recv(&mut buf)) => match received {
                     Err(_) => return Err(self.fail(format!("connection timeout (no datagram for {:?})", self.timeout))),
                     // ECONNREFUSED: nothing listens on the other side.
                     Ok(Err(e)) => return Err(self.fail(format!("udp receive: {e}"))),
-                    Ok(Ok(0)) => continue,
-                    Ok(Ok(n)) => return Ok(Packet::from(buf[..n].to_vec())),
+                    Ok(Ok(n)) => {
+                        *self.last_heard.lock().unwrap_or_else(|e| e.into_inner()) = tokio::time::Instant::now();
+                        if n > 0 {
+                            return Ok(Packet::from(buf[..n].to_vec()));
+                        }
+                    }
                 },
                 _ = self.status.wait_closed() => return Err(crazyflie_link::Error::Timeout),
             }
@@ -176,11 +187,20 @@ mod tests {
     }
 
     #[tokio::test]
-    async fn silence_closes_the_connection() {
+    async fn silence_closes_the_connection_though_each_receive_is_cut_short() {
         let server = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
         let uri = format!("udp://{}", server.local_addr().unwrap());
-        let link = UdpLink::open(&uri, Duration::from_millis(100)).await.unwrap();
-        assert!(link.recv_packet().await.is_err());
+        let link = UdpLink::open(&uri, Duration::from_millis(500)).await.unwrap();
+        // As crazyflie-lib's dispatcher does: each receive waits 200 ms at most.
+        let started = tokio::time::Instant::now();
+        let closed = loop {
+            if let Ok(result) = tokio::time::timeout(Duration::from_millis(200), link.recv_packet()).await {
+                break result;
+            }
+            assert!(started.elapsed() < Duration::from_secs(3), "the silence never closed the link");
+        };
+        assert!(closed.is_err());
+        assert!(started.elapsed() >= Duration::from_millis(500), "{:?}", started.elapsed());
         assert!(link.wait_close().await.contains("timeout"));
     }
 }

@@ -27,12 +27,13 @@ fn with_nothing_listening_a_udp_link_fails_at_once_naming_the_sitl() {
     let port = std::net::UdpSocket::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
     let started = Instant::now();
     let out = Command::new(env!("CARGO_BIN_EXE_radio"))
-        .args(["--uri", &format!("udp://127.0.0.1:{port}"), "--connect-timeout-s", "4"])
+        .args(["--uri", &format!("udp://127.0.0.1:{port}"), "--connect-timeout-s", "30"])
         .env("FLIGHTSTACK_IOX_PREFIX", format!("radio_no_sitl_{}", std::process::id()))
         .output()
         .expect("run radio");
     let said = String::from_utf8_lossy(&out.stderr).into_owned();
     assert!(!out.status.success(), "{said}");
-    assert!(started.elapsed() < Duration::from_secs(5), "took {:?}", started.elapsed());
+    // Refused at once, not after the 30 s connect timeout.
+    assert!(started.elapsed() < Duration::from_secs(2), "took {:?}", started.elapsed());
     assert!(said.contains("no Crazyflie answered") && said.contains("sim-crazyflie"), "{said}");
 }

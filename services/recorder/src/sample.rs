@@ -92,7 +92,7 @@ macro_rules! every_stream {
             /// sample belongs to another stream than this publisher's.
             pub fn publish(&self, sample: AnySample) -> Result<bool, BusError> {
                 match (self, sample) {
-                    $((Self::$variant(p), AnySample::$variant(s)) => p.publish(s).map(|()| true),)+
+                    $((Self::$variant(p), AnySample::$variant(s)) => p.publish(s).map(|_| true),)+
                     _ => Ok(false),
                 }
             }

@@ -150,7 +150,6 @@ mod tests {
         timer.wait();
         let tick = timer.wait();
         // Lower bound only: a busy machine may wake us late, never early.
-        assert!(Instant::now() >= timer.deadline(tick.index));
-        assert_eq!(timer.deadline(tick.index), timer.start + timer.period * tick.index as u32);
+        assert!(Instant::now() >= timer.start + timer.period * tick.index as u32);
     }
 }

@@ -43,8 +43,20 @@ pub fn run(args: EventArgs) -> anyhow::Result<()> {
     let node = node_with_prefix("event", None)?;
     let events = open_publisher::<FlightEvent>(&node, &args.vehicle.name)?;
     let event = FlightEvent::new(SampleHeader::now(0), args.kind.into(), std::process::id());
-    events.publish(event)?;
+    let delivered = events.publish(event)?;
+    anyhow::ensure!(
+        delivered > 0,
+        "nothing listens on {}: is the stack running, for vehicle {:?}, with the same FLIGHTSTACK_IOX_PREFIX ({})?",
+        events.service_name(),
+        args.vehicle.name,
+        std::env::var(ipc_types::PREFIX_ENV).unwrap_or_else(|_| "unset".into())
+    );
     std::thread::sleep(LINGER);
-    println!("sent {:?} to {} at {} ns", args.kind, events.service_name(), event.header.timestamp_ns);
+    println!(
+        "sent {:?} to {} ({delivered} processes) at {} ns",
+        args.kind,
+        events.service_name(),
+        event.header.timestamp_ns
+    );
     Ok(())
 }
