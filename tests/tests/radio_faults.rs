@@ -183,6 +183,16 @@ fn arrived_late(uplink: &[UplinkRecord]) -> Vec<(UplinkRecord, LegacyPacket)> {
     setpoints(uplink).into_iter().filter(|(r, _)| r.arrived_ns - r.handed_ns > MAX_AGE_NS).collect()
 }
 
+/// Flies for `flight`, the simulated radio link down for `drop_s` seconds from 8 s on.
+fn fly_with_link_drop(name: &str, drop_s: &str, flight: Duration) -> (Vec<UplinkRecord>, Vec<AttitudeSetpoint>) {
+    let _flight = ONE_FLIGHT_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let (bus, dir) = (Bus::new(name), scratch(name));
+    let faults = ["--sim-drop-link-at-s", "8", "--sim-drop-link-for-s", drop_s];
+    let radio = RadioFlight::start(&bus, &dir, Link::InProcess(&faults));
+    std::thread::sleep(flight);
+    radio.stop()
+}
+
 fn airborne(uplink: &[UplinkRecord]) -> bool {
     let thrusts: Vec<u16> = setpoints(uplink).iter().rev().take(200).map(|(_, p)| p.thrust).collect();
     thrusts.len() == 200 && thrusts.iter().all(|&t| t > 42000)
@@ -201,13 +211,7 @@ fn wait_airborne(flight: &RadioFlight) {
 
 #[test]
 fn a_one_second_link_drop_reconnects_and_never_sends_a_stale_setpoint() {
-    let _flight = ONE_FLIGHT_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let bus = Bus::new("radiodrop");
-    let dir = scratch("radiodrop");
-    let flight =
-        RadioFlight::start(&bus, &dir, Link::InProcess(&["--sim-drop-link-at-s", "8", "--sim-drop-link-for-s", "1"]));
-    std::thread::sleep(Duration::from_secs(16));
-    let (uplink, bus) = flight.stop();
+    let (uplink, bus) = fly_with_link_drop("radiodrop", "1", Duration::from_secs(16));
 
     // The outage: nothing arrived for about a second, then the link came back.
     let arrivals: Vec<u64> = uplink.iter().map(|r| r.arrived_ns).collect();
@@ -239,13 +243,7 @@ fn a_one_second_link_drop_reconnects_and_never_sends_a_stale_setpoint() {
 
 #[test]
 fn a_short_link_drop_queues_only_the_first_50_ms_and_keeps_the_connection() {
-    let _flight = ONE_FLIGHT_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let bus = Bus::new("radioblip");
-    let dir = scratch("radioblip");
-    let flight =
-        RadioFlight::start(&bus, &dir, Link::InProcess(&["--sim-drop-link-at-s", "8", "--sim-drop-link-for-s", "0.3"]));
-    std::thread::sleep(Duration::from_secs(11));
-    let (uplink, bus) = flight.stop();
+    let (uplink, bus) = fly_with_link_drop("radioblip", "0.3", Duration::from_secs(11));
 
     // 300 ms is below the radio's 500 ms and crazyflie-link's 1 s: the same connection flies on.
     let yaw_mode_writes = uplink.iter().filter(|r| r.packet == Uplink::ParamWrite(0, 1)).count();

@@ -277,7 +277,10 @@ impl SimHandle {
             s.draining = up;
         }
         // In order: what the lib hands over meanwhile waits behind the held packets.
-        while up {
+        if !up {
+            return;
+        }
+        loop {
             let next = {
                 let mut s = self.0.lock();
                 let next = if s.link_up { s.held.pop_front() } else { None };
