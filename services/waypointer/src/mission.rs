@@ -18,6 +18,9 @@ use crate::error::{MissionError, Place, SegmentRef};
 /// Highest height above the ground a segment may command, m.
 pub const MAX_HEIGHT_M: f64 = 10.0;
 
+/// Deepest a `land` segment may command below the resting pose, m.
+pub const MAX_LAND_BELOW_REST_M: f64 = 0.01;
+
 /// Most segments a mission may have (segment ids are `u32` and the highest
 /// values are reserved for the runner's events).
 pub const MAX_SEGMENTS: usize = 10_000;
@@ -34,7 +37,8 @@ pub enum SegmentKind {
     Hold,
     /// `goto`: step to a position and, optionally, a yaw.
     Goto,
-    /// `land`: step the height command down to the ground.
+    /// `land`: step the height command down to the ground, or with
+    /// `height_m` (from -0.01 to 0) to just under the resting pose.
     Land,
 }
 
@@ -53,8 +57,8 @@ impl SegmentKind {
     /// The keys a segment of this kind takes besides `kind`.
     fn fields(self) -> &'static [&'static str] {
         match self {
-            Self::Idle | Self::Hold | Self::Land => &["duration_s"],
-            Self::Takeoff => &["height_m", "duration_s"],
+            Self::Idle | Self::Hold => &["duration_s"],
+            Self::Takeoff | Self::Land => &["height_m", "duration_s"],
             Self::Goto => &["x_m", "y_m", "height_m", "yaw_rad", "duration_s"],
         }
     }
@@ -89,8 +93,14 @@ pub enum Action {
         /// Yaw about world z, rad; `None` keeps the current yaw.
         yaw_rad: Option<f64>,
     },
-    /// Down to the ground (height 0) at the current x, y and yaw.
-    Land,
+    /// Down to the ground at the current x, y and yaw.
+    Land {
+        /// Landing target above the resting pose, m: 0 (the default) or
+        /// down to [`MAX_LAND_BELOW_REST_M`] below it, which presses the
+        /// vehicle onto the floor instead of asking it to settle exactly
+        /// at its resting height.
+        height_m: f64,
+    },
 }
 
 /// One step of a mission: an action held for a duration.
@@ -110,7 +120,7 @@ impl Segment {
             Action::Takeoff { .. } => SegmentKind::Takeoff,
             Action::Hold => SegmentKind::Hold,
             Action::Goto { .. } => SegmentKind::Goto,
-            Action::Land => SegmentKind::Land,
+            Action::Land { .. } => SegmentKind::Land,
         }
     }
 }
@@ -242,7 +252,7 @@ impl SegmentFile {
         let action = match kind {
             SegmentKind::Idle => Action::Idle,
             SegmentKind::Hold => Action::Hold,
-            SegmentKind::Land => Action::Land,
+            SegmentKind::Land => Action::Land { height_m: checker.landing_height(self.height_m)? },
             SegmentKind::Takeoff => Action::Takeoff { height_m: checker.height(self.height_m)? },
             SegmentKind::Goto => Action::Goto {
                 x_m: checker.number("x_m", self.x_m)?,
@@ -304,6 +314,23 @@ impl Checker<'_> {
             Err(self.fail("height_m", format!("must be at most {MAX_HEIGHT_M} m, got {height_m}")))
         } else {
             Ok(height_m)
+        }
+    }
+
+    /// A `land` segment's `height_m`: optional (0), finite, from
+    /// -[`MAX_LAND_BELOW_REST_M`] to 0.
+    fn landing_height(&self, value: Option<f64>) -> Result<f64, MissionError> {
+        let Some(height_m) = value else { return Ok(0.0) };
+        let height_m = self.number("height_m", Some(height_m))?;
+        if (-MAX_LAND_BELOW_REST_M..=0.0).contains(&height_m) {
+            Ok(height_m)
+        } else {
+            Err(self.fail(
+                "height_m",
+                format!(
+                    "a landing target must be from -{MAX_LAND_BELOW_REST_M} m to 0 (the resting pose), got {height_m}"
+                ),
+            ))
         }
     }
 }
@@ -400,14 +427,16 @@ duration_s = 15.0
         }
     }
 
-    /// The thesis experiment: idle 2 s, then `cycles` x (take-off to 5 cm for 15 s, land for 15 s).
+    /// The thesis experiment: idle 2 s, then `cycles` x (take-off to 3 cm for
+    /// 15 s, land 1 mm into the floor for 15 s).
     fn assert_ground_effect_cycles(mission: &Mission, cycles: usize) {
+        let landing_m = -0.001;
         let segments = mission.segments();
         assert_eq!(segments[0], Segment { action: Action::Idle, duration_s: 2.0 });
         assert_eq!(segments.len(), 1 + 2 * cycles);
         for pair in segments[1..].chunks(2) {
             assert_eq!(pair[0], Segment { action: Action::Takeoff { height_m: 0.03 }, duration_s: 15.0 });
-            assert_eq!(pair[1], Segment { action: Action::Land, duration_s: 15.0 });
+            assert_eq!(pair[1], Segment { action: Action::Land { height_m: landing_m }, duration_s: 15.0 });
         }
         assert_eq!(mission.duration_s(), 2.0 + 30.0 * cycles as f64);
     }
@@ -461,10 +490,14 @@ duration_s = 5
 [[segment]]
 kind = \"land\"
 duration_s = 6
+[[segment]]
+kind = \"land\"
+height_m = -0.002
+duration_s = 1
 ";
         let mission = Mission::from_toml(text, "inline.toml").unwrap();
         assert_eq!(mission.name(), None);
-        assert_eq!(mission.duration_s(), 21.0);
+        assert_eq!(mission.duration_s(), 22.0);
         let actions: Vec<_> = mission.segments().iter().map(|s| s.action).collect();
         assert_eq!(
             actions,
@@ -474,7 +507,8 @@ duration_s = 6
                 Action::Hold,
                 Action::Goto { x_m: 1.5, y_m: -0.5, height_m: 1.0, yaw_rad: None },
                 Action::Goto { x_m: 0.0, y_m: 0.0, height_m: 0.5, yaw_rad: Some(1.25) },
-                Action::Land,
+                Action::Land { height_m: 0.0 },
+                Action::Land { height_m: -0.002 },
             ]
         );
         let two = Mission::from_toml(TWO_SEGMENTS, "two.toml").unwrap();
@@ -504,6 +538,18 @@ duration_s = 6
         assert_eq!(message, "missions/bad.toml: segment[1] (takeoff): height_m: must be at least 0, got -0.1");
         let message = error_of(&TWO_SEGMENTS.replace("height_m = 0.05", "height_m = 12.0"));
         assert_eq!(message, "missions/bad.toml: segment[1] (takeoff): height_m: must be at most 10 m, got 12");
+        let landing =
+            |height: &str| format!("{TWO_SEGMENTS}[[segment]]\nkind = \"land\"\nheight_m = {height}\nduration_s = 1\n");
+        for height in ["0.001", "-0.02"] {
+            assert_eq!(
+                error_of(&landing(height)),
+                format!(
+                    "missions/bad.toml: segment[2] (land): height_m: a landing target must be from -0.01 m to 0 \
+                     (the resting pose), got {height}"
+                )
+            );
+        }
+        assert_names(&error_of(&landing("nan")), &["segment[2] (land): height_m: must be a finite number, got NaN"]);
     }
 
     #[test]

@@ -241,8 +241,8 @@ fn plan(segments: &[Segment], start: StartPose) -> Vec<Section> {
                 yaw_rad = yaw.unwrap_or(yaw_rad);
                 FlightPhase::Moving
             }
-            Action::Land => {
-                position_m[2] = ground(0.0);
+            Action::Land { height_m } => {
+                position_m[2] = ground(height_m);
                 landed_before = true;
                 FlightPhase::Landing
             }
@@ -289,7 +289,10 @@ mod tests {
         let runner = runner("ground-effect-short.toml", START);
         let ground = at([0.3, -0.2, G], 0.5, 0, FlightPhase::Idle);
         let up = |id| at([0.3, -0.2, G + 0.03], 0.5, id, FlightPhase::TakingOff);
-        let down = |id| at([0.3, -0.2, G], 0.5, id, FlightPhase::Landing);
+        // Each landing aims 1 mm into the floor (see the mission file), and
+        // the command stays there once the mission is over.
+        let floor = G - 0.001;
+        let down = |id| at([0.3, -0.2, floor], 0.5, id, FlightPhase::Landing);
         for (t_s, expected) in [
             (-1.0, ground),
             (0.0, ground),
@@ -301,8 +304,8 @@ mod tests {
             (46.9, up(3)),
             (47.0, down(4)),
             (61.999, down(4)),
-            (62.0, at([0.3, -0.2, G], 0.5, 4, FlightPhase::OnGround)),
-            (1e6, at([0.3, -0.2, G], 0.5, 4, FlightPhase::OnGround)),
+            (62.0, at([0.3, -0.2, floor], 0.5, 4, FlightPhase::OnGround)),
+            (1e6, at([0.3, -0.2, floor], 0.5, 4, FlightPhase::OnGround)),
         ] {
             assert_eq!(runner.setpoint_at(t_s), expected, "t = {t_s} s");
         }
