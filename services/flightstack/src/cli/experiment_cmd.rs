@@ -90,7 +90,11 @@ pub fn run(args: ExperimentArgs) -> anyhow::Result<()> {
     experiment::print_table(&flights);
     for (choice, _, result) in &flights {
         if let Some(pct) = result.first_takeoff_rise_vs_later_pct {
-            println!("{}: first take-off rise time {pct:+.1} % against the later take-offs", choice.name());
+            print!("{}: first take-off rise time {pct:+.1} % against the later take-offs", choice.name());
+            if let (Some(first), Some(later)) = (result.first_takeoff_delay_s, result.later_takeoffs_delay_s) {
+                print!("; 10 % reached {first:.2} s after the step, later ones after {later:.2} s");
+            }
+            println!();
         }
     }
     if let Some(dir) = &args.report {

@@ -42,6 +42,9 @@ pub struct SectionIndices {
     pub mse_1e4: f64,
     /// 10 % to 90 % rise time, s.
     pub rise_s: Option<f64>,
+    /// From the command step to 10 % of the step, s: how long the vehicle
+    /// takes to get going (the rise time leaves this out).
+    pub delay_s: Option<f64>,
     /// Overshoot beyond the command, percent of the step.
     pub overshoot_pct: Option<f64>,
 }
@@ -86,6 +89,7 @@ pub fn section_indices(
         sse_cm: 100.0 * (target_m - steady_mean).abs(),
         mse_1e4: mse / 1e-4,
         rise_s,
+        delay_s: t10,
         overshoot_pct,
     })
 }
@@ -165,6 +169,7 @@ mod tests {
             .collect();
         let s = section_indices(SectionKind::Takeoff, 0.0, 0.05, &samples, &mut model()).unwrap();
         assert!((s.rise_s.unwrap() - 9f64.ln()).abs() < 0.01, "{s:?}");
+        assert!((s.delay_s.unwrap() - (1.0f64 / 0.9).ln()).abs() < 0.01, "{s:?}");
         assert_eq!(s.overshoot_pct, Some(0.0));
         // Last second mean: 0.05 (1 - mean exp(-t)) over t in [14, 15]: ~1e-6 below.
         assert!(s.sse_cm < 1e-3);

@@ -30,6 +30,19 @@ pub struct ControllerResult {
     /// First take-off's rise time against the later take-offs' mean,
     /// (first - later) / later in percent; `None` without enough rise times.
     pub first_takeoff_rise_vs_later_pct: Option<f64>,
+    /// The first take-off's delay from the step to 10 %, s.
+    pub first_takeoff_delay_s: Option<f64>,
+    /// The later take-offs' mean delay from the step to 10 %, s.
+    pub later_takeoffs_delay_s: Option<f64>,
+}
+
+/// The first section's value and the mean of the later sections' values;
+/// `None` unless the first and at least one later section have one.
+fn first_and_later_mean(values: &[Option<f64>]) -> Option<(f64, f64)> {
+    let (first, later) = values.split_first()?;
+    let later: Vec<f64> = later.iter().flatten().copied().collect();
+    let later_mean = later.iter().sum::<f64>() / later.len() as f64;
+    first.filter(|_| !later.is_empty()).map(|first| (first, later_mean))
 }
 
 /// Take-off and landing sections of a mission: (kind, start s, end s).
@@ -67,15 +80,18 @@ pub fn score(trace: &FlightTrace, mission: &Mission, config: &ControllerConfig) 
     }
     let takeoff = KindSummary::of(by_kind.remove(&true).unwrap_or_default());
     let landing = KindSummary::of(by_kind.remove(&false).unwrap_or_default());
-    let rises: Vec<f64> = takeoff.sections.iter().filter_map(|s| s.rise_s).collect();
-    let first_takeoff_rise_vs_later_pct = match (takeoff.sections.first().and_then(|s| s.rise_s), rises.len()) {
-        (Some(first), n) if n >= 2 => {
-            let later = rises[1..].iter().sum::<f64>() / (n - 1) as f64;
-            Some(100.0 * (first - later) / later)
-        }
-        _ => None,
+    let of_takeoffs = |index: fn(&metrics::SectionIndices) -> Option<f64>| {
+        first_and_later_mean(&takeoff.sections.iter().map(index).collect::<Vec<_>>())
     };
-    ControllerResult { takeoff, landing, first_takeoff_rise_vs_later_pct }
+    let rise = of_takeoffs(|s| s.rise_s);
+    let delay = of_takeoffs(|s| s.delay_s);
+    ControllerResult {
+        first_takeoff_rise_vs_later_pct: rise.map(|(first, later)| 100.0 * (first - later) / later),
+        first_takeoff_delay_s: delay.map(|(first, _)| first),
+        later_takeoffs_delay_s: delay.map(|(_, later)| later),
+        takeoff,
+        landing,
+    }
 }
 
 /// The whole experiment's inputs.
@@ -211,6 +227,22 @@ mod tests {
         for result in [linear, rbf] {
             let pct = result.first_takeoff_rise_vs_later_pct.expect("two take-offs with a rise time");
             assert!(pct.abs() < 10.0, "with the reset, the first take-off differs by {pct} %");
+        }
+    }
+
+    #[test]
+    fn without_the_reset_the_later_take_offs_are_not_the_first_ones() {
+        let flights = fly_all(false);
+        for (choice, _, result) in &flights[1..] {
+            let pct = result.first_takeoff_rise_vs_later_pct.expect("two take-offs with a rise time");
+            assert!(
+                pct.abs() >= 10.0,
+                "{}: without the reset the first take-off differs by only {pct} %",
+                choice.name()
+            );
+            // Weights wound up on the floor hold the vehicle down at the next step.
+            let (first, later) = (result.first_takeoff_delay_s.unwrap(), result.later_takeoffs_delay_s.unwrap());
+            assert!(later > first + 0.3, "{}: lift-off delay first {first} s, later {later} s", choice.name());
         }
     }
 
