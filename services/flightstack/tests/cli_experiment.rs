@@ -33,6 +33,11 @@ fn experiment_json_has_every_index_per_controller_and_kind() {
         }
     }
     assert!(json["controllers"]["mrac-rbf"]["takeoff"]["sse_cm"]["mean"].as_f64().unwrap() < 0.5);
+    let rbf = &json["controllers"]["mrac-rbf"];
+    for key in ["first_takeoff_rise_vs_later_pct", "first_takeoff_delay_s", "later_takeoffs_delay_s"] {
+        assert!(rbf[key].is_number(), "mrac-rbf.{key}: {}", rbf[key]);
+    }
+    assert!(rbf["takeoff"]["sections"][0]["delay_s"].is_number(), "{}", rbf["takeoff"]["sections"][0]);
 }
 
 #[test]

@@ -327,9 +327,7 @@ impl Checker<'_> {
         } else {
             Err(self.fail(
                 "height_m",
-                format!(
-                    "a landing target must be from -{MAX_LAND_BELOW_REST_M} m to 0 (the resting pose), got {height_m}"
-                ),
+                format!("must be from -{MAX_LAND_BELOW_REST_M} to 0 m (0 is the resting pose), got {height_m}"),
             ))
         }
     }
@@ -544,8 +542,8 @@ duration_s = 1
             assert_eq!(
                 error_of(&landing(height)),
                 format!(
-                    "missions/bad.toml: segment[2] (land): height_m: a landing target must be from -0.01 m to 0 \
-                     (the resting pose), got {height}"
+                    "missions/bad.toml: segment[2] (land): height_m: must be from -0.01 to 0 m (0 is the resting \
+                     pose), got {height}"
                 )
             );
         }

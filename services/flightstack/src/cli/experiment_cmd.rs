@@ -89,12 +89,14 @@ pub fn run(args: ExperimentArgs) -> anyhow::Result<()> {
     );
     experiment::print_table(&flights);
     for (choice, _, result) in &flights {
-        if let Some(pct) = result.first_takeoff_rise_vs_later_pct {
-            print!("{}: first take-off rise time {pct:+.1} % against the later take-offs", choice.name());
-            if let (Some(first), Some(later)) = (result.first_takeoff_delay_s, result.later_takeoffs_delay_s) {
-                print!("; 10 % reached {first:.2} s after the step, later ones after {later:.2} s");
-            }
-            println!();
+        let rise =
+            result.first_takeoff_rise_vs_later_pct.map(|pct| format!("rise time {pct:+.1} % against the later ones"));
+        let delay = result.first_takeoff_delay_s.zip(result.later_takeoffs_delay_s).map(|(first, later)| {
+            format!("10 % of the step reached {first:.2} s after it, the later ones after {later:.2} s")
+        });
+        let said: Vec<String> = rise.into_iter().chain(delay).collect();
+        if !said.is_empty() {
+            println!("{}: first take-off {}", choice.name(), said.join("; "));
         }
     }
     if let Some(dir) = &args.report {

@@ -9,6 +9,10 @@ use serde::Serialize;
 /// How long at the end of a section counts as steady state, s.
 pub const STEADY_WINDOW_S: f64 = 1.0;
 
+/// Smallest height step with a rise time, delay and overshoot, m: on a
+/// smaller one they would time the motion-capture noise.
+pub const MIN_STEP_M: f64 = 0.001;
+
 /// Which way a section steps the altitude.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -78,8 +82,8 @@ pub fn section_indices(
 
     let step = target_m - start_height;
     let fraction = |s: &HeightSample| (s.height_m - start_height) / step;
-    let t10 = samples.iter().find(|s| fraction(s) >= 0.1).map(|s| s.t_s);
-    let t90 = samples.iter().find(|s| fraction(s) >= 0.9).map(|s| s.t_s);
+    let reached = |share: f64| samples.iter().find(|s| fraction(s) >= share).map(|s| s.t_s);
+    let (t10, t90) = if step.abs() >= MIN_STEP_M { (reached(0.1), reached(0.9)) } else { (None, None) };
     let rise_s = t10.zip(t90).map(|(a, b)| b - a);
     let peak = samples.iter().map(fraction).fold(f64::NEG_INFINITY, f64::max);
     let overshoot_pct = t90.map(|_| 100.0 * (peak - 1.0).max(0.0));
@@ -194,6 +198,17 @@ mod tests {
             .collect();
         let s = section_indices(SectionKind::Landing, 0.0, 0.0, &samples, &mut model()).unwrap();
         assert!((s.rise_s.unwrap() - 9f64.ln()).abs() < 0.01, "{s:?}");
+    }
+
+    #[test]
+    fn a_step_within_the_noise_has_no_rise_time_delay_or_overshoot() {
+        let samples: Vec<_> =
+            (0..=3000).map(|k| HeightSample { t_s: k as f64 * 0.005, height_m: 1e-4 * (k % 3) as f64 }).collect();
+        for target_m in [0.0, 0.0005] {
+            let s = section_indices(SectionKind::Takeoff, 0.0, target_m, &samples, &mut model()).unwrap();
+            assert_eq!((s.rise_s, s.delay_s, s.overshoot_pct), (None, None, None), "{s:?}");
+            assert!(s.sse_cm.is_finite() && s.mse_1e4.is_finite(), "{s:?}");
+        }
     }
 
     #[test]

@@ -36,13 +36,15 @@ pub struct ControllerResult {
     pub later_takeoffs_delay_s: Option<f64>,
 }
 
-/// The first section's value and the mean of the later sections' values;
-/// `None` unless the first and at least one later section have one.
+/// The first scored section's value and the mean of the later sections'
+/// values; `None` unless the first and at least one later section have one.
 fn first_and_later_mean(values: &[Option<f64>]) -> Option<(f64, f64)> {
     let (first, later) = values.split_first()?;
     let later: Vec<f64> = later.iter().flatten().copied().collect();
-    let later_mean = later.iter().sum::<f64>() / later.len() as f64;
-    first.filter(|_| !later.is_empty()).map(|first| (first, later_mean))
+    if later.is_empty() {
+        return None;
+    }
+    first.map(|first| (first, later.iter().sum::<f64>() / later.len() as f64))
 }
 
 /// Take-off and landing sections of a mission: (kind, start s, end s).
@@ -231,23 +233,7 @@ mod tests {
     }
 
     #[test]
-    fn without_the_reset_the_later_take_offs_are_not_the_first_ones() {
-        let flights = fly_all(false);
-        for (choice, _, result) in &flights[1..] {
-            let pct = result.first_takeoff_rise_vs_later_pct.expect("two take-offs with a rise time");
-            assert!(
-                pct.abs() >= 10.0,
-                "{}: without the reset the first take-off differs by only {pct} %",
-                choice.name()
-            );
-            // Weights wound up on the floor hold the vehicle down at the next step.
-            let (first, later) = (result.first_takeoff_delay_s.unwrap(), result.later_takeoffs_delay_s.unwrap());
-            assert!(later > first + 0.3, "{}: lift-off delay first {first} s, later {later} s", choice.name());
-        }
-    }
-
-    #[test]
-    fn without_the_reset_weights_are_carried_into_the_next_take_off() {
+    fn without_the_reset_carried_weights_make_the_next_take_off_unlike_the_first() {
         let second_takeoff_start = |flights: &[(ControllerChoice, FlightTrace, ControllerResult)]| {
             let (_, trace, result) = &flights[2];
             let start = result.takeoff.sections[1].start_s;
@@ -257,7 +243,16 @@ mod tests {
         // Within a few ticks of the step the reset weights have barely moved;
         // carried weights still hold what the last landing learnt.
         let with_reset = second_takeoff_start(&fly_all(true));
-        let without = second_takeoff_start(&fly_all(false));
+        let flights = fly_all(false);
+        let without = second_takeoff_start(&flights);
         assert!(without > 10.0 * with_reset && without > 0.1, "reset {with_reset}, carried {without}");
+        for (choice, _, result) in &flights[1..] {
+            let name = choice.name();
+            let pct = result.first_takeoff_rise_vs_later_pct.expect("two take-offs with a rise time");
+            assert!(pct.abs() >= 10.0, "{name}: without the reset the first take-off differs by only {pct} %");
+            // Weights wound up on the floor hold the vehicle down at the next step.
+            let (first, later) = (result.first_takeoff_delay_s.unwrap(), result.later_takeoffs_delay_s.unwrap());
+            assert!(later > first + 0.3, "{name}: 10 % reached {first} s after the first step, {later} s later on");
+        }
     }
 }
