@@ -66,14 +66,16 @@ fn the_radio_over_the_simulated_link_tracks_the_mission_like_sim_plant() {
     let setpoint_hz = radio["streams"]["cf1/setpoint"]["rate_hz"].as_f64().unwrap();
     assert!((setpoint_hz - 200.0).abs() <= 2.0, "setpoints at {setpoint_hz} Hz");
 
-    // Steady-state errors are a fraction of a millimetre, under the
-    // motion-capture noise: there they count as equal within 1 mm. And one
+    // Steady-state errors are about a millimetre (the take-offs hover that
+    // high in the cushion, the landings aim that far into the floor): within
+    // the motion-capture noise, 0.2 mm, they count as equal. And one
     // flight has five sections a side: the take-off MSE scatters about 35 %
     // from take-off to take-off in either profile, so where two standard
     // errors of the difference exceed 20 %, those are allowed. The standard
-    // error is sim-plant's, taken for both sides, so a radio that flew
-    // noisier would not widen its own bound.
-    const SSE_FLOOR_CM: f64 = 0.1;
+    // error of the difference comes from both profiles' scatter (Welch):
+    // with five sections one side's standard deviation is itself too
+    // uncertain to stand for both.
+    const SSE_FLOOR_CM: f64 = 0.02;
     let mut table = String::new();
     let mut outside = Vec::new();
     for section in ["takeoff", "landing"] {
@@ -84,8 +86,8 @@ fn the_radio_over_the_simulated_link_tracks_the_mission_like_sim_plant() {
                 let (mean, std) = (stat["mean"].as_f64().unwrap(), stat["std"].as_f64().unwrap());
                 (mean, std / 5f64.sqrt())
             };
-            let ((over_radio, _), (over_plant, se_plant)) = (stat(&radio), stat(&plant));
-            let two_se = 2.0 * se_plant * std::f64::consts::SQRT_2;
+            let ((over_radio, se_radio), (over_plant, se_plant)) = (stat(&radio), stat(&plant));
+            let two_se = 2.0 * se_radio.hypot(se_plant);
             let allowed = (0.2 * over_plant.abs()).max(floor).max(two_se);
             table += &format!(
                 "{section:<8} {index:<14} radio {over_radio:>8.3}  sim-plant {over_plant:>8.3}  allowed ±{allowed:.3} \
