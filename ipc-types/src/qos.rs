@@ -41,7 +41,9 @@ impl Stream {
             | Stream::PositionCommand
             | Stream::Setpoint
             | Stream::VehicleTelemetry
-            | Stream::ControllerTelemetry => STATE,
+            | Stream::ControllerTelemetry
+            | Stream::Failsafe
+            | Stream::Truth => STATE,
         }
     }
 }

@@ -24,6 +24,10 @@ pub enum Stream {
     Events,
     /// Process liveness ([`crate::Heartbeat`]), `<vehicle>/heartbeat`.
     Heartbeat,
+    /// The failsafe supervisor's action ([`crate::FailsafeState`]), `<vehicle>/failsafe`.
+    Failsafe,
+    /// SIMULATION ONLY: the plant's true state ([`crate::SimTruth`]), `<vehicle>/truth`.
+    Truth,
 }
 
 impl Stream {
@@ -37,6 +41,8 @@ impl Stream {
             Stream::ControllerTelemetry,
             Stream::Events,
             Stream::Heartbeat,
+            Stream::Failsafe,
+            Stream::Truth,
         ]
     }
 
@@ -50,6 +56,8 @@ impl Stream {
             Stream::ControllerTelemetry => "controller-telemetry",
             Stream::Events => "events",
             Stream::Heartbeat => "heartbeat",
+            Stream::Failsafe => "failsafe",
+            Stream::Truth => "truth",
         }
     }
 
@@ -82,7 +90,8 @@ pub fn validate_vehicle_name(vehicle: &str) -> Result<(), BusError> {
 mod tests {
     use super::*;
     use crate::{
-        AttitudeSetpoint, ControllerTelemetry, FlightEvent, Heartbeat, Payload, Pose, PositionCommand, VehicleTelemetry,
+        AttitudeSetpoint, ControllerTelemetry, FailsafeState, FlightEvent, Heartbeat, Payload, Pose, PositionCommand,
+        SimTruth, VehicleTelemetry,
     };
 
     #[test]
@@ -98,6 +107,8 @@ mod tests {
                 "cf1/controller-telemetry",
                 "cf1/events",
                 "cf1/heartbeat",
+                "cf1/failsafe",
+                "cf1/truth",
             ]
         );
     }
@@ -122,6 +133,8 @@ mod tests {
             ControllerTelemetry::STREAM,
             FlightEvent::STREAM,
             Heartbeat::STREAM,
+            FailsafeState::STREAM,
+            SimTruth::STREAM,
         ];
         assert_eq!(mapped, Stream::all());
     }

@@ -16,6 +16,11 @@ use crate::{SampleHeader, Stream};
 pub struct AttitudeSetpoint {
     /// Timestamp (ns) and sequence number.
     pub header: SampleHeader,
+    /// Capture time (ns, the pose's own header timestamp) of the pose this
+    /// setpoint was computed from; 0 when none was. The radio's staleness
+    /// check reads this, not `header`, so a setpoint computed from an old pose
+    /// counts as old.
+    pub pose_timestamp_ns: u64,
     /// Roll about body x (forward), rad, positive right side down.
     pub roll_rad: f32,
     /// Pitch about body y (left), rad, positive nose down.

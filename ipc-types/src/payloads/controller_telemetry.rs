@@ -28,6 +28,8 @@ u8_enum! {
 pub struct ControllerTelemetry {
     /// Timestamp (ns) and sequence number.
     pub header: SampleHeader,
+    /// Capture time (ns) of the pose this step was computed from; 0 when none was.
+    pub pose_timestamp_ns: u64,
     /// Control steps that missed their deadline since the controller started.
     pub deadline_misses: u64,
     /// PID proportional term per world axis x, y, z, in the controller's output units

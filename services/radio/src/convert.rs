@@ -194,6 +194,7 @@ mod tests {
     fn setpoint(roll: f32, pitch: f32, yaw: f32, thrust: f32) -> AttitudeSetpoint {
         AttitudeSetpoint {
             header: SampleHeader::now(0),
+            pose_timestamp_ns: 0,
             roll_rad: roll,
             pitch_rad: pitch,
             yaw_rad: yaw,

@@ -15,6 +15,11 @@ use crate::convert::{bus_euler_from_stabilizer, rpyt_from_setpoint, Rpyt, ABSOLU
 
 /// A setpoint older than this is never sent, ns.
 pub const MAX_SETPOINT_AGE_NS: u64 = 50_000_000;
+/// A setpoint computed from a pose older than this is never sent, ns: a
+/// backstop well above the controller's own pose timeout (100 ms, after
+/// which it flies its blind descent without a pose), so the radio stops the
+/// motors only when the controller failed to notice a frozen motion capture.
+pub const MAX_POSE_AGE_NS: u64 = 250_000_000;
 /// How often the radio looks at the bus (setpoints, poses, events), Hz: a
 /// new setpoint waits at most 1 ms for the link, so the link carries the
 /// controller's 200 Hz.
@@ -90,6 +95,16 @@ pub enum Outgoing {
     Nothing,
 }
 
+/// Whether `setpoint` may still be flown at `now_ns`: computed at most
+/// [`MAX_SETPOINT_AGE_NS`] ago, from a pose at most [`MAX_POSE_AGE_NS`] old
+/// (a setpoint computed without a pose on purpose, `pose_timestamp_ns` 0, as
+/// the controller's blind descent is, is judged by its own age alone).
+fn is_fresh(setpoint: &AttitudeSetpoint, now_ns: u64) -> bool {
+    let computed_recently = now_ns.saturating_sub(setpoint.header.timestamp_ns) <= MAX_SETPOINT_AGE_NS;
+    let pose = setpoint.pose_timestamp_ns;
+    computed_recently && (pose == 0 || now_ns.saturating_sub(pose) <= MAX_POSE_AGE_NS)
+}
+
 /// Decides at each poll what goes to the Crazyflie, from the newest bus
 /// setpoint and the time: a new setpoint at once, the same one again after
 /// [`REPEAT_AFTER_NS`], never one older than [`MAX_SETPOINT_AGE_NS`].
@@ -108,7 +123,7 @@ impl SetpointGate {
         if self.emergency {
             return Outgoing::Nothing;
         }
-        let fresh = newest.filter(|s| now_ns.saturating_sub(s.header.timestamp_ns) <= MAX_SETPOINT_AGE_NS);
+        let fresh = newest.filter(|s| is_fresh(s, now_ns));
         match fresh {
             Some(setpoint) => {
                 self.streaming = true;
@@ -397,6 +412,7 @@ mod tests {
     fn setpoint(t_ns: u64, thrust: f32) -> AttitudeSetpoint {
         AttitudeSetpoint {
             header: SampleHeader { timestamp_ns: t_ns, ..SampleHeader::now(0) },
+            pose_timestamp_ns: t_ns,
             roll_rad: 0.0,
             pitch_rad: 0.0,
             yaw_rad: 0.0,
@@ -420,6 +436,18 @@ mod tests {
             matches!(gate.tick(201 * ms, Some(&again)), Outgoing::UnlockThen(_)),
             "the stop locked the thrust again"
         );
+    }
+
+    #[test]
+    fn a_setpoint_computed_from_an_old_pose_is_stale_one_computed_without_a_pose_is_not() {
+        let ms = 1_000_000;
+        let mut gate = SetpointGate::default();
+        let from_old_pose = AttitudeSetpoint { pose_timestamp_ns: 1000 * ms - 251 * ms, ..setpoint(1000 * ms, 40000.0) };
+        assert_eq!(gate.tick(1000 * ms, Some(&from_old_pose)), Outgoing::Nothing, "a pose 251 ms old");
+        let from_recent_pose = AttitudeSetpoint { pose_timestamp_ns: 1000 * ms - 250 * ms, ..from_old_pose };
+        assert!(matches!(gate.tick(1000 * ms, Some(&from_recent_pose)), Outgoing::UnlockThen(_)));
+        let blind = AttitudeSetpoint { pose_timestamp_ns: 0, ..setpoint(1010 * ms, 30000.0) };
+        assert!(matches!(gate.tick(1010 * ms, Some(&blind)), Outgoing::Setpoint(r) if r.thrust == 30000));
     }
 
     #[test]

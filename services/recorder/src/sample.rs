@@ -2,8 +2,8 @@
 //! (recorder, tail, replay, launch's summary) is written once.
 
 use ipc_types::{
-    open_publisher, open_subscriber, AttitudeSetpoint, BusError, BusNode, ControllerTelemetry, FlightEvent, Heartbeat,
-    Payload, Pose, PositionCommand, SampleHeader, Stream, StreamPublisher, StreamSubscriber, VehicleTelemetry,
+    open_publisher, open_subscriber, AttitudeSetpoint, BusError, BusNode, ControllerTelemetry, FailsafeState, FlightEvent, Heartbeat,
+    Payload, Pose, PositionCommand, SampleHeader, Stream, SimTruth, StreamPublisher, StreamSubscriber, VehicleTelemetry,
 };
 
 /// Declares `AnySample`, `AnySubscriber` and `AnyPublisher` over every payload.
@@ -108,6 +108,8 @@ every_stream! {
     ControllerTelemetry => ControllerTelemetry,
     FlightEvent => FlightEvent,
     Heartbeat => Heartbeat,
+    FailsafeState => FailsafeState,
+    SimTruth => SimTruth,
 }
 
 /// Splits a service name `<vehicle>/<stream>` into the vehicle and the stream.

@@ -99,7 +99,11 @@ impl VehicleMonitor {
                     phase: command.phase().unwrap_or(FlightPhase::Idle),
                 });
             }
-            AnySample::VehicleTelemetry(_) | AnySample::FlightEvent(_) | AnySample::Heartbeat(_) => {}
+            AnySample::VehicleTelemetry(_)
+            | AnySample::FlightEvent(_)
+            | AnySample::Heartbeat(_)
+            | AnySample::FailsafeState(_)
+            | AnySample::SimTruth(_) => {}
         }
     }
 }
