@@ -178,6 +178,7 @@ impl PositionController {
         telemetry.set_adaptive_weights(&weights).expect("regressor sets fit the telemetry (validated)");
         let setpoint = AttitudeSetpoint {
             header,
+            pose_timestamp_ns: pose.header.timestamp_ns,
             roll_rad: roll as f32,
             pitch_rad: pitch as f32,
             yaw_rad: command.yaw_rad as f32,
@@ -235,7 +236,7 @@ impl PositionController {
 
 /// A setpoint that stops the motors, holding heading `yaw` (rad).
 fn motors_off(header: SampleHeader, yaw: f64) -> AttitudeSetpoint {
-    AttitudeSetpoint { header, roll_rad: 0.0, pitch_rad: 0.0, yaw_rad: yaw as f32, thrust_pwm: 0.0 }
+    AttitudeSetpoint { header, pose_timestamp_ns: 0, roll_rad: 0.0, pitch_rad: 0.0, yaw_rad: yaw as f32, thrust_pwm: 0.0 }
 }
 
 /// Yaw (rad) of a w, x, y, z quaternion, body FLU to world ENU.
