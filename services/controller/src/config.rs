@@ -77,6 +77,23 @@ pub struct RbfConfig {
     pub epsilon: f64,
 }
 
+/// What the MRAC compares the measured vertical speed with (`mrac.error_signal`).
+///
+/// Eq 4.33's input vector has `B[0]` = -0.1145, so the reference model's
+/// second state is not the derivative of its first: the two differ by
+/// `B[0] h_cmd` (m/s).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ErrorSignal {
+    /// The reference height's derivative `A[0] x_ref + B[0] h_cmd`, m/s: the
+    /// error is a true height and speed pair (`e[0]' = e[1]`).
+    #[default]
+    ReferenceDerivative,
+    /// The reference model's second state `x_ref[1]`, m/s (the controller
+    /// before issue 10), kept for comparison.
+    SecondState,
+}
+
 /// The MRAC design (Table 4.2).
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -85,6 +102,10 @@ pub struct MracConfig {
     pub reference_a: [[f64; 2]; 2],
     /// Reference model input vector (eq 4.33).
     pub reference_b: [f64; 2],
+    /// What the measured vertical speed is compared with; by default the
+    /// reference height's derivative.
+    #[serde(default)]
+    pub error_signal: ErrorSignal,
     /// Diagonal of the Lyapunov weight Q.
     pub q: [f64; 2],
     /// Adaptation rate Gamma, (m/s^2)^2 per unit of e^T P B, times identity.
@@ -215,5 +236,17 @@ mod tests {
         let unstable = DEFAULT_CONTROLLER_TOML.replace("[-5.416, -7.027]", "[5.416, -7.027]");
         let config: ControllerConfig = parse_toml(&unstable, Path::new("c.toml")).unwrap();
         assert!(config.validate(Path::new("c.toml")).unwrap_err().to_string().contains("stable"));
+    }
+
+    #[test]
+    fn error_signal_is_chosen_by_name_and_defaults_to_the_derivative() {
+        let key = "error_signal = \"reference-derivative\"";
+        assert!(DEFAULT_CONTROLLER_TOML.contains(key));
+        let parse = |text: &str| parse_toml::<ControllerConfig>(text, Path::new("c.toml")).map(|c| c.mrac.error_signal);
+        let old = DEFAULT_CONTROLLER_TOML.replace(key, "error_signal = \"second-state\"");
+        assert_eq!(parse(&old).unwrap(), ErrorSignal::SecondState);
+        assert_eq!(parse(&DEFAULT_CONTROLLER_TOML.replace(key, "")).unwrap(), ErrorSignal::ReferenceDerivative);
+        let err = parse(&DEFAULT_CONTROLLER_TOML.replace(key, "error_signal = \"x\"")).unwrap_err().to_string();
+        assert!(err.contains("c.toml") && err.contains("second-state"), "{err}");
     }
 }

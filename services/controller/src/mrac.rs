@@ -2,9 +2,12 @@
 //!
 //! Matched uncertainty in acceleration units: h'' = (PID and trim) + Theta^T Phi(h)
 //! with input vector B = [0, 1]. Adaptive law, discretized at the loop rate:
-//! Theta += dt Gamma Phi e^T P B with e = [h, h'] - x_ref and P from
+//! Theta += dt Gamma Phi e^T P B with e = [h - h_ref, h' - v_ref] and P from
 //! P A_ref + A_ref^T P = -Q. Output u = -Theta^T Phi (m/s^2), which the
-//! position controller converts to PWM.
+//! position controller converts to PWM. The speed reference v_ref is the
+//! reference height's derivative A_ref[0] x_ref + B_ref[0] h_cmd (eq 4.33's
+//! B_ref[0] is not zero, so that is not the second state x_ref[1]), or, with
+//! `mrac.error_signal = "second-state"`, x_ref[1] itself.
 //!
 //! Robustness: box projection. After each update every weight is clamped to
 //! ±`weight_limit`, and an update that would push a weight further out at the
@@ -13,7 +16,7 @@
 
 use nalgebra::{Matrix2, Vector2};
 
-use crate::config::MracConfig;
+use crate::config::{ErrorSignal, MracConfig};
 use crate::lyapunov::solve_lyapunov;
 use crate::reference_model::ReferenceModel;
 use crate::regressors::Regressors;
@@ -26,6 +29,7 @@ const MAX_WEIGHTS: usize = ipc_types::MAX_ADAPTIVE_WEIGHTS;
 pub struct Mrac {
     regressors: Regressors,
     reference: ReferenceModel,
+    error_signal: ErrorSignal,
     p_b: Vector2<f64>,
     gamma: f64,
     weight_limit: f64,
@@ -41,7 +45,8 @@ pub struct MracOutput {
     pub acceleration: f64,
     /// Reference model state: height above ground (m) and its second state.
     pub reference: Vector2<f64>,
-    /// Tracking error e = x - x_ref.
+    /// Tracking error: height minus reference height (m), measured minus
+    /// reference speed (m/s, the speed reference chosen by `mrac.error_signal`).
     pub error: Vector2<f64>,
 }
 
@@ -58,6 +63,7 @@ impl Mrac {
         Self {
             regressors,
             reference: ReferenceModel::new(a, b, dt_s),
+            error_signal: config.error_signal,
             p_b: p * Vector2::new(0.0, 1.0),
             gamma: config.adaptation_rate,
             weight_limit: config.weight_limit,
@@ -73,7 +79,11 @@ impl Mrac {
         let n = self.regressors.len();
         self.regressors.evaluate(height_m, &mut self.phi[..n]);
         let reference = self.reference.step(height_cmd_m);
-        let error = Vector2::new(height_m, speed_m_s) - reference;
+        let speed_reference = match self.error_signal {
+            ErrorSignal::ReferenceDerivative => self.reference.height_rate_m_s(height_cmd_m),
+            ErrorSignal::SecondState => reference[1],
+        };
+        let error = Vector2::new(height_m - reference[0], speed_m_s - speed_reference);
         let gain = self.gamma * error.dot(&self.p_b) * dt_s;
         for (w, phi) in self.weights[..n].iter_mut().zip(&self.phi[..n]) {
             let step = gain * phi;
@@ -141,5 +151,45 @@ mod tests {
         }
         assert!(mrac.weights().iter().all(|w| w.abs() <= config.mrac.weight_limit));
         assert!(mrac.weights().iter().any(|w| (w.abs() - config.mrac.weight_limit).abs() < 1e-12));
+    }
+
+    /// Flies a vehicle exactly along the reference height (and its
+    /// derivative) through a take-off step of `step_m` with `signal`; returns
+    /// every tick's output and the final weights.
+    fn fly_the_reference(signal: ErrorSignal, step_m: f64) -> (Vec<MracOutput>, Vec<f64>) {
+        let mut config = ControllerConfig::thesis().mrac;
+        config.error_signal = signal;
+        let mut mrac = Mrac::new(&config, Regressors::Linear, 0.005);
+        mrac.reset(0.0, 0.0);
+        let outputs = (0..2000)
+            .map(|_| {
+                let mut next = *mrac.reference();
+                let height = next.step(step_m)[0];
+                mrac.update(height, next.height_rate_m_s(step_m), step_m, 0.005)
+            })
+            .collect();
+        (outputs, mrac.weights().to_vec())
+    }
+
+    #[test]
+    fn the_speed_reference_is_the_reference_heights_derivative() {
+        assert_eq!(ControllerConfig::thesis().mrac.error_signal, ErrorSignal::ReferenceDerivative);
+        let step = 0.03;
+        let (derivative, derivative_weights) = fly_the_reference(ErrorSignal::ReferenceDerivative, step);
+        let (second_state, second_state_weights) = fly_the_reference(ErrorSignal::SecondState, step);
+        for (new, old) in derivative.iter().zip(&second_state) {
+            assert_eq!(new.reference, old.reference);
+            // A vehicle on its reference has no error with the derivative ...
+            assert!(new.error.norm() < 1e-12, "{new:?}");
+            // ... but the derivative is B[0] h_cmd = -0.1145 * step away from
+            // the second state, at the step and ever after (settled: the
+            // second state stays at 3.4 mm/s while the height stands still).
+            assert_eq!(old.error[0], 0.0);
+            assert!((old.error[1] - -0.1145 * step).abs() < 1e-12, "{old:?}");
+        }
+        assert!(derivative_weights.iter().all(|&w| w == 0.0));
+        // The old law learns that phantom speed error (the vehicle seems too
+        // slow): a bias pushing up, off the reference.
+        assert!(second_state.last().is_some_and(|out| out.acceleration > 0.01), "{second_state_weights:?}");
     }
 }

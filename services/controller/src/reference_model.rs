@@ -47,6 +47,16 @@ impl ReferenceModel {
         self.state
     }
 
+    /// The reference height's derivative at the current state, m/s:
+    /// `A[0] x_ref + B[0] h_cmd`, with `height_cmd_m` (m) the command held over
+    /// the step that reached this state. Under the zero-order hold the
+    /// derivative jumps by `B[0]` times a command step at the sample instant;
+    /// this is its value just before the next command, the one belonging to
+    /// the state [`step`](Self::step) returned.
+    pub fn height_rate_m_s(&self, height_cmd_m: f64) -> f64 {
+        (self.a.row(0) * self.state)[0] + self.b[0] * height_cmd_m
+    }
+
     /// The steady height for a constant command, m, from the model's DC gain.
     pub fn steady_height_m(&self, height_cmd_m: f64) -> f64 {
         self.a.try_inverse().map(|inv| -(inv * self.b)[0] * height_cmd_m).unwrap_or(height_cmd_m)
@@ -67,5 +77,23 @@ mod tests {
         // DC gain: x1 = (6.273 - 7.027 * 0.1145) / 5.416 = 1.0096766 per m of command.
         assert!((model.state()[0] - 0.05 * 1.0096766).abs() < 1e-6, "{}", model.state()[0]);
         assert!((model.steady_height_m(0.05) - model.state()[0]).abs() < 1e-7);
+        // Settled, the height stands still though the second state does not.
+        assert!(model.height_rate_m_s(0.05).abs() < 1e-8);
+        assert!((model.state()[1] - 0.1145 * 0.05).abs() < 1e-8);
+    }
+
+    #[test]
+    fn height_rate_is_the_slope_of_the_stepped_height() {
+        let a = Matrix2::new(0.0, 1.0, -5.416, -7.027);
+        let dt = 1e-5;
+        let mut model = ReferenceModel::new(a, Vector2::new(-0.1145, 6.273), dt);
+        model.reset(Vector2::new(0.01, 0.02));
+        for _ in 0..1000 {
+            let before = model.state()[0];
+            let after = model.step(0.03)[0];
+            let slope = (after - before) / dt;
+            // The end-of-step derivative, one half step of curvature from the mean slope.
+            assert!((model.height_rate_m_s(0.03) - slope).abs() < 1e-4, "{slope}");
+        }
     }
 }
