@@ -42,6 +42,27 @@ pub fn node_with_prefix(name: &str, prefix: Option<&str>) -> Result<Node<ipc::Se
     NodeBuilder::new().name(&node_name).config(&config).create::<ipc::Service>().map_err(|e| node_error(e.into()))
 }
 
+/// What [`cleanup_dead_nodes`] did: nodes of processes that died without
+/// cleaning up (SIGKILL, a crash) on this bus.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct DeadNodeCleanup {
+    /// Dead nodes whose resources were removed.
+    pub cleaned: u64,
+    /// Dead nodes that could not be removed (no permission, or another process is removing them).
+    pub failed: u64,
+}
+
+/// Removes the shared memory, ports and service registrations of every dead
+/// node on `node`'s bus (its prefix): what a process killed with SIGKILL
+/// left behind, so a relaunch on the same prefix finds free publisher and
+/// subscriber slots and no queue that nobody drains. iceoryx2 also does this
+/// when a node is created (its default config); call it again after a
+/// process of a running stack died.
+pub fn cleanup_dead_nodes(node: &Node<ipc::Service>) -> DeadNodeCleanup {
+    let state = node.try_cleanup_dead_nodes();
+    DeadNodeCleanup { cleaned: state.cleanups, failed: state.failed_cleanups }
+}
+
 /// Publishes `T` on its stream and wakes the stream's listeners after each sample.
 #[derive(Debug)]
 pub struct StreamPublisher<T: Payload> {

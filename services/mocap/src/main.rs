@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use clap::Parser;
-use ipc_types::{monotonic_now_ns, node_with_prefix, open_publisher, Pose, SampleHeader};
+use ipc_types::{monotonic_now_ns, node_with_prefix, open_publisher, Pose, ProcessState, SampleHeader};
 use mocap::{decode_frame, socket};
 
 /// Command line of the `mocap` process.
@@ -47,6 +47,7 @@ fn main() -> anyhow::Result<()> {
     let version = parse_version(&args.natnet_version)?;
     let node = node_with_prefix("mocap", None)?;
     let publisher = open_publisher::<Pose>(&node, &args.vehicle.name)?;
+    let mut heartbeat = runtime::HeartbeatSender::open(&node, &args.vehicle.name, "mocap")?;
     let socket = socket::open(args.listen, args.multicast, args.interface)
         .with_context(|| format!("open the NatNet socket on {}", args.listen))?;
     tracing::info!(listen = %args.listen, server = %args.server, rigid_body = args.rigid_body_id, "receiving NatNet");
@@ -56,6 +57,8 @@ fn main() -> anyhow::Result<()> {
     let mut window = (Instant::now(), 0u32, 0.0f64);
     let mut ignored = 0u64;
     while !runtime::shutdown::requested() {
+        // Every datagram and every receive timeout: a silent server is no hung process.
+        heartbeat.beat(ProcessState::Running);
         let (len, from) = match socket.recv_from(&mut buf) {
             Ok(received) => received,
             Err(e) if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut | ErrorKind::Interrupted) => {

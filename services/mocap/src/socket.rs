@@ -5,8 +5,10 @@
 use std::net::{IpAddr, Ipv4Addr, SocketAddr, UdpSocket};
 use std::time::Duration;
 
-/// How often a blocked receive returns to check for shutdown.
-pub const RECEIVE_TIMEOUT: Duration = Duration::from_millis(100);
+/// How often a blocked receive returns to check for shutdown and send the
+/// heartbeat: half its 100 ms period, so a silent server never makes the
+/// process look hung.
+pub const RECEIVE_TIMEOUT: Duration = Duration::from_millis(50);
 
 /// Binds `listen` (address and port); with `multicast`, joins that IPv4 group
 /// on `interface`. Receives time out after [`RECEIVE_TIMEOUT`].

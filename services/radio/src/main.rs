@@ -21,7 +21,7 @@ use clap::Parser;
 use crazyflie_link::Connection;
 use ipc_types::{
     monotonic_now_ns, node_with_prefix, open_publisher, open_subscriber, AttitudeSetpoint, FlightEvent,
-    FlightEventKind, Pose, VehicleTelemetry,
+    FlightEventKind, Pose, ProcessState, VehicleTelemetry,
 };
 use radio::convert::external_pose_args;
 use radio::downlink::DownlinkWatch;
@@ -82,6 +82,7 @@ struct Bus {
     poses: ipc_types::StreamSubscriber<Pose>,
     events: ipc_types::StreamSubscriber<FlightEvent>,
     telemetry: ipc_types::StreamPublisher<VehicleTelemetry>,
+    heartbeat: runtime::HeartbeatSender,
 }
 
 /// Counters over the whole run.
@@ -160,7 +161,8 @@ async fn run(args: &Args) -> anyhow::Result<()> {
                 tracing::warn!("reconnect failed: {e}; retrying (no setpoint is sent meanwhile)");
                 tokio::time::sleep(Duration::from_millis(200)).await;
                 // Events keep coming meanwhile: an emergency stop goes out first on the new link.
-                if let Some((_, bus)) = &bus_node {
+                if let Some((_, bus)) = &mut bus_node {
+                    bus.heartbeat.beat(ProcessState::Degraded);
                     if emergency_requested(&bus.events)? {
                         gate.emergency_stop();
                     }
@@ -179,6 +181,7 @@ async fn run(args: &Args) -> anyhow::Result<()> {
                 poses: open_subscriber::<Pose>(&node, &args.vehicle.name)?,
                 events: open_subscriber::<FlightEvent>(&node, &args.vehicle.name)?,
                 telemetry: open_publisher::<VehicleTelemetry>(&node, &args.vehicle.name)?,
+                heartbeat: runtime::HeartbeatSender::open(&node, &args.vehicle.name, "radio")?,
             };
             bus_node = Some((node, bus));
         }
@@ -189,7 +192,7 @@ async fn run(args: &Args) -> anyhow::Result<()> {
                 while !matches!(tick_tx.try_send(timer.wait()), Err(TrySendError::Closed(_))) {}
             });
         }
-        let Some((_, bus)) = &bus_node else { unreachable!("the bus was opened above") };
+        let Some((_, bus)) = &mut bus_node else { unreachable!("the bus was opened above") };
         tracing::info!(firmware = %info.firmware, "connected; absolute-yaw mode, log blocks every {} ms", args.log_period_ms);
         gate.new_link();
         while ticks.try_recv().is_ok() {}
@@ -248,7 +251,7 @@ const EMERGENCY_REPEAT_NS: u64 = 100_000_000;
 /// until shutdown (stop packets sent) or the link is lost.
 async fn session(
     args: &Args,
-    bus: &Bus,
+    bus: &mut Bus,
     cf: &crazyflie_lib::Crazyflie,
     mut logs: tokio::sync::mpsc::UnboundedReceiver<service::LogSample>,
     ticks: &mut tokio::sync::mpsc::Receiver<runtime::Tick>,
@@ -279,6 +282,7 @@ async fn session(
                 counters.late_ticks += u64::from(tick.lateness_ns * 5 > period_ns);
                 counters.missed_ticks += last_index.map_or(0, |last: u64| tick.index.saturating_sub(last + 1));
                 last_index = Some(tick.index);
+                bus.heartbeat.beat(if stalled { ProcessState::Degraded } else { ProcessState::Running });
                 let now_ns = monotonic_now_ns();
                 if emergency_requested(&bus.events)? {
                     gate.emergency_stop();

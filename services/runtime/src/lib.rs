@@ -1,13 +1,16 @@
 //! What every flightstack process binary shares: the absolute-deadline loop
 //! timer ([`DeadlineTimer`]), the SIGINT/SIGTERM shutdown flag
-//! ([`shutdown`]) and the tracing setup ([`init_logging`]). No bus, no law.
+//! ([`shutdown`]), the rate-limited heartbeat ([`HeartbeatSender`]) and the
+//! tracing setup ([`init_logging`]). No law.
 
 #![warn(missing_docs)]
 
 mod deadline;
+mod heartbeat;
 pub mod shutdown;
 
 pub use deadline::{DeadlineTimer, Tick};
+pub use heartbeat::{HeartbeatSender, HEARTBEAT_PERIOD_NS};
 
 /// The `--vehicle NAME` option every process takes: whose `<vehicle>/...`
 /// streams it reads and writes.

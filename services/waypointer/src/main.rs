@@ -11,7 +11,7 @@ use std::time::Duration;
 use clap::Parser;
 use ipc_types::{
     node_with_prefix, open_publisher, open_subscriber, FlightEvent, FlightEventKind, Pose, PositionCommand,
-    SampleHeader,
+    ProcessState, SampleHeader,
 };
 use runtime::DeadlineTimer;
 use waypointer::{Mission, MissionRunner, StartPoseEstimate, START_POSES};
@@ -46,6 +46,7 @@ fn main() -> anyhow::Result<()> {
     let poses = open_subscriber::<Pose>(&node, &args.vehicle.name)?;
     let events = open_subscriber::<FlightEvent>(&node, &args.vehicle.name)?;
     let commands = open_publisher::<PositionCommand>(&node, &args.vehicle.name)?;
+    let mut heartbeat = runtime::HeartbeatSender::open(&node, &args.vehicle.name, "waypointer")?;
 
     tracing::info!(
         mission = %args.mission.display(),
@@ -57,6 +58,7 @@ fn main() -> anyhow::Result<()> {
         if runtime::shutdown::requested() {
             return Ok(());
         }
+        heartbeat.beat(ProcessState::Starting);
         poses.drain(|pose| {
             if pose.is_tracking_valid() {
                 resting.add(pose.position_m, yaw_of(&pose.orientation_wxyz));
@@ -72,6 +74,7 @@ fn main() -> anyhow::Result<()> {
     let mut sequence = 0u64;
     while !runtime::shutdown::requested() {
         let tick = timer.wait();
+        heartbeat.beat(ProcessState::Running);
         let t_s = tick.index as f64 * timer.period_s();
         events.drain(|event| match event.kind() {
             Ok(FlightEventKind::LandNow) => {

@@ -11,8 +11,8 @@ use anyhow::Context;
 use attitude_lqr::AttitudeCommand;
 use clap::Parser;
 use ipc_types::{
-    monotonic_now_ns, node_with_prefix, open_publisher, open_subscriber, AttitudeSetpoint, SampleHeader,
-    VehicleTelemetry,
+    monotonic_now_ns, node_with_prefix, open_publisher, open_subscriber, AttitudeSetpoint, ProcessState,
+    SampleHeader, VehicleTelemetry,
 };
 use runtime::DeadlineTimer;
 use sim_plant::commander_watchdog::CommanderWatchdog;
@@ -79,6 +79,7 @@ fn main() -> anyhow::Result<()> {
     let node = node_with_prefix("sim-plant", None)?;
     let setpoints = open_subscriber::<AttitudeSetpoint>(&node, &args.vehicle.name)?;
     let telemetry_out = open_publisher::<VehicleTelemetry>(&node, &args.vehicle.name)?;
+    let mut heartbeat = runtime::HeartbeatSender::open(&node, &args.vehicle.name, "sim-plant")?;
     let socket = UdpSocket::bind(args.natnet_bind).with_context(|| format!("bind {}", args.natnet_bind))?;
     tracing::info!(physics_hz, mocap_hz = plant.mocap.rate_hz, natnet = %args.natnet_target, "simulating in real time");
 
@@ -92,6 +93,7 @@ fn main() -> anyhow::Result<()> {
     let mut watchdog = CommanderWatchdog::default();
     while !runtime::shutdown::requested() {
         let tick = timer.wait();
+        heartbeat.beat(ProcessState::Running);
         let now_ns = monotonic_now_ns();
         if let Some(sp) = setpoints.latest()? {
             command = AttitudeCommand { euler: [sp.roll_rad, sp.pitch_rad, sp.yaw_rad], thrust_pwm: sp.thrust_pwm };
