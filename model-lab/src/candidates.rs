@@ -1,6 +1,8 @@
-//! The candidate library: every effect and form of `sim_plant::effects`,
-//! with the parameters the lab fits, their starting values and bounds, and
-//! the reasons a candidate cannot be informed by the data at hand.
+//! The candidate library: every effect and form of `sim_plant::effects`
+//! but `push` (a test disturbance on a schedule of simulated time, not a
+//! property of the vehicle, so no fit candidate; model files refuse it), with
+//! the parameters the lab fits, their starting values and bounds, and the
+//! reasons a candidate cannot be informed by the data at hand.
 
 use serde_json::{Map, Value};
 use sim_plant::effects::Effect;

@@ -47,6 +47,14 @@ impl Model {
         require_finite(file, "floor_z_m", parsed.floor_z_m)?;
         parsed.vehicle.validate(file, "vehicle.")?;
         validate_effects(&parsed.effect, file)?;
+        if let Some(i) = parsed.effect.iter().position(|e| matches!(e, Effect::Push(_))) {
+            return Err(ConfigError::invalid(
+                file,
+                format!("effect[{i}]"),
+                "a push is a disturbance on a schedule of simulated time, not a property of the vehicle: \
+                 the model lab neither fits nor evaluates it (it belongs in plant files)",
+            ));
+        }
         Ok(Self {
             source: file.to_path_buf(),
             vehicle: parsed.vehicle,
@@ -65,5 +73,20 @@ impl Model {
     /// Whether the model already has an effect with `id` (any form).
     pub fn has_effect(&self, id: &str) -> bool {
         self.effects.iter().any(|e| e.id() == id)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_push_in_a_model_file_is_refused_naming_file_and_effect() {
+        let base =
+            std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../deploy/models/crazyflie-base.toml"));
+        let push = "\n[[effect]]\nid = \"push\"\nforce_n = [0.05, 0.0, 0.0]\nstart_s = 1.0\nduration_s = 0.5\n";
+        let text = base.unwrap() + push;
+        let err = Model::from_toml(&text, Path::new("m.toml")).unwrap_err().to_string();
+        assert!(err.contains("m.toml") && err.contains("effect[0]") && err.contains("push"), "{err}");
     }
 }

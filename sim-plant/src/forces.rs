@@ -120,7 +120,9 @@ impl ForceModel {
         thrusts
     }
 
-    /// The wrench on the vehicle in `state` with `motors`.
+    /// The wrench on the vehicle in `state` with `motors` from the vehicle and
+    /// its time-independent effects, every effect but a push: what the model
+    /// lab fits against and the hover linearization differentiates.
     pub fn wrench(&self, state: &FlightState, motors: &MotorInputs) -> Wrench {
         let thrusts = self.rotor_thrusts_n(state, motors);
         let (collective, mut torque_body) = mix(&self.rotors, thrusts, self.thrust_map.gamma_m());
@@ -135,12 +137,24 @@ impl ForceModel {
         }
         Wrench { force_world, torque_body }
     }
+
+    /// The wrench at simulated time `time_s` (s since the start):
+    /// [`Self::wrench`] plus every push acting then. What the plant integrates.
+    pub fn wrench_at(&self, time_s: f64, state: &FlightState, motors: &MotorInputs) -> Wrench {
+        let mut wrench = self.wrench(state, motors);
+        for effect in &self.effects {
+            if let Effect::Push(push) = effect {
+                wrench.force_world += push.force_world(time_s);
+            }
+        }
+        wrench
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::effects::{Drag, GroundEffect, MassOffset};
+    use crate::effects::{Drag, GroundEffect, MassOffset, Push};
 
     fn level_at(z: f64) -> FlightState {
         FlightState::at_rest(Vector3::new(0.0, 0.0, z))
@@ -188,5 +202,18 @@ mod tests {
         // Unbalanced payload weight 0.004 * 9.81 = 0.03924 N down, drag 0.01 N back.
         assert!((w.force_world - Vector3::new(-0.01, 0.0, -0.03924)).norm() < 1e-12, "{w:?}");
         assert!((model.total_mass_kg() - 0.04212).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_push_adds_its_force_only_in_its_window_and_only_with_time() {
+        let vehicle = VehicleParams::thesis();
+        let push = Push { force_n: [0.02, -0.01, 0.0], start_s: 1.0, duration_s: 2.0 };
+        let model = ForceModel::new(vehicle, vec![Effect::Push(push)], 0.0);
+        let motors = MotorInputs { pwm: [vehicle.hover_pwm(); 4], battery_voltage_v: None };
+        let state = level_at(1.0);
+        let at = |t| model.wrench_at(t, &state, &motors).force_world;
+        assert!((at(1.5) - Vector3::new(0.02, -0.01, 0.0)).norm() < 1e-12, "{}", at(1.5));
+        assert!(at(0.5).norm() < 1e-12 && at(3.0).norm() < 1e-12);
+        assert!(model.wrench(&state, &motors).force_world.norm() < 1e-12, "the lab's time-free wrench has no push");
     }
 }

@@ -23,6 +23,8 @@ pub struct PlantState {
     pub charge_drawn_c: f64,
     /// Whether the vehicle rests on the floor.
     pub contact: ContactState,
+    /// Simulated time since the plant started, s (when a push acts).
+    pub time_s: f64,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -45,14 +47,20 @@ impl Plant {
     pub fn on_floor(model: ForceModel, x: f64, y: f64, yaw: f64) -> Self {
         let touchdown = Touchdown::new(&model);
         let flight = touchdown.resting(Vector3::new(x, y, 0.0), yaw);
-        let state = PlantState { flight, motor_pwm: [0.0; 4], charge_drawn_c: 0.0, contact: ContactState::Resting };
+        let state = PlantState {
+            flight,
+            motor_pwm: [0.0; 4],
+            charge_drawn_c: 0.0,
+            contact: ContactState::Resting,
+            time_s: 0.0,
+        };
         Self { model, state, touchdown }
     }
 
     /// A plant in free flight in `flight`, motors at `motor_pwm`.
     pub fn airborne(model: ForceModel, flight: FlightState, motor_pwm: [f64; 4]) -> Self {
         let touchdown = Touchdown::new(&model);
-        let state = PlantState { flight, motor_pwm, charge_drawn_c: 0.0, contact: ContactState::Airborne };
+        let state = PlantState { flight, motor_pwm, charge_drawn_c: 0.0, contact: ContactState::Airborne, time_s: 0.0 };
         Self { model, state, touchdown }
     }
 
@@ -112,7 +120,7 @@ impl Plant {
             }
             None => (None, 0.0),
         };
-        let wrench = self.model.wrench(&s.flight, &MotorInputs { pwm, battery_voltage_v: voltage });
+        let wrench = self.model.wrench_at(s.time_s, &s.flight, &MotorInputs { pwm, battery_voltage_v: voltage });
         let body = match s.contact {
             // On the floor the contact force balances whatever does not lift
             // the vehicle off; the touchdown logic decides when it does.
@@ -132,6 +140,7 @@ impl Plant {
             motor_pwm: core::array::from_fn(|i| s.motor_pwm[i] + k.pwm_rate[i] * h),
             charge_drawn_c: s.charge_drawn_c + k.current_a * h,
             contact: s.contact,
+            time_s: s.time_s + h,
         }
     }
 }
@@ -151,7 +160,7 @@ impl StateDerivative {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::effects::{BatterySag, Effect, MotorLag};
+    use crate::effects::{BatterySag, Effect, MotorLag, Push};
     use crate::vehicle::VehicleParams;
 
     fn thesis_model(effects: Vec<Effect>) -> ForceModel {
@@ -182,5 +191,24 @@ mod tests {
         let pwm = plant.state().motor_pwm[0];
         assert!((pwm - lag.advance(40000.0, 0.0, 0.05)).abs() < 1.0, "{pwm}");
         assert!(plant.state().charge_drawn_c > 0.0 && plant.battery_voltage_v() < v0);
+    }
+
+    #[test]
+    fn a_push_accelerates_a_hovering_vehicle_during_its_window_only() {
+        let push = Push { force_n: [0.01, 0.0, 0.0], start_s: 0.5, duration_s: 1.0 };
+        let model = thesis_model(vec![Effect::Push(push)]);
+        let hover = model.vehicle().hover_pwm();
+        let flight = FlightState::at_rest(Vector3::new(0.0, 0.0, 1.0));
+        let mut plant = Plant::airborne(model.clone(), flight, [hover; 4]);
+        let hover_pwm = [hover.round() as u16; 4];
+        for _ in 0..2000 {
+            plant.step(1e-3, hover_pwm);
+        }
+        // a = F / m for 1 s from rest, then coasting 0.5 s: x = a/2 + a * 0.5 = a.
+        let a = 0.01 / model.total_mass_kg();
+        let s = plant.state();
+        assert!((s.flight.position.x - a).abs() < 1e-3 * a, "{} vs {a}", s.flight.position.x);
+        assert!((s.flight.velocity.x - a).abs() < 1e-3 * a, "{} vs {a}", s.flight.velocity.x);
+        assert!((s.time_s - 2.0).abs() < 1e-9);
     }
 }

@@ -10,6 +10,7 @@ mod drag;
 mod ground;
 mod mass_offset;
 mod motor_lag;
+mod push;
 mod thrust_map;
 
 use std::path::Path;
@@ -22,6 +23,7 @@ pub use drag::Drag;
 pub use ground::GroundEffect;
 pub use mass_offset::MassOffset;
 pub use motor_lag::MotorLag;
+pub use push::Push;
 pub use thrust_map::ThrustMapError;
 
 use crate::config_error::ConfigError;
@@ -46,6 +48,9 @@ pub enum Effect {
     MassOffset(MassOffset),
     /// Scale and offset errors of the thrust map.
     ThrustMap(ThrustMapError),
+    /// A constant outside force over a window of simulated time (a test
+    /// disturbance; the model lab neither fits nor evaluates it).
+    Push(Push),
 }
 
 impl Effect {
@@ -59,6 +64,7 @@ impl Effect {
             Self::MotorLag(_) => "motor-lag",
             Self::MassOffset(_) => "mass-offset",
             Self::ThrustMap(_) => "thrust-map",
+            Self::Push(_) => "push",
         }
     }
 
@@ -81,6 +87,7 @@ impl Effect {
             Self::MotorLag(_) => "motor and propeller inertia make thrust follow a PWM step with a first-order lag",
             Self::MassOffset(_) => "a payload adds weight the thrust must carry and, off centre, a gravity moment",
             Self::ThrustMap(_) => "the real motors' thrust line differs from the vehicle file's k_f and offset",
+            Self::Push(_) => "an outside force (a hand, a gust, a tether) pushes the vehicle for a while",
         }
     }
 
@@ -95,6 +102,7 @@ impl Effect {
             Self::MotorLag(e) => e.checks(),
             Self::MassOffset(e) => e.checks(),
             Self::ThrustMap(e) => e.checks(),
+            Self::Push(e) => e.checks(),
         };
         match checks.into_iter().find(|(_, value, ok)| !ok || !value.is_finite()) {
             Some((param, value, _)) => Err(ConfigError::invalid(
