@@ -29,6 +29,17 @@ pub enum Start {
     },
 }
 
+/// How many physics steps at `physics_hz` lie between samples of a
+/// `rate_hz` stream set by `flag`; an error names the flag when the rate
+/// does not divide the physics rate.
+pub fn steps_per_sample(flag: &str, rate_hz: u32, physics_hz: u32) -> Result<u64, String> {
+    if rate_hz > 0 && physics_hz.is_multiple_of(rate_hz) {
+        Ok(u64::from(physics_hz / rate_hz))
+    } else {
+        Err(format!("{flag} {rate_hz} must divide the physics rate {physics_hz} Hz"))
+    }
+}
+
 /// Plant, sensors and firmware in lockstep.
 #[derive(Debug, Clone)]
 pub struct Simulation {
@@ -160,5 +171,13 @@ mod tests {
         };
         assert_eq!(fly(3), fly(3));
         assert_ne!(fly(3).1, fly(4).1);
+    }
+
+    #[test]
+    fn a_rate_must_divide_the_physics_rate() {
+        assert_eq!(steps_per_sample("--truth-hz", 200, 1000), Ok(5));
+        let err = steps_per_sample("--truth-hz", 300, 1000).unwrap_err();
+        assert!(err.contains("--truth-hz 300") && err.contains("1000 Hz"), "{err}");
+        assert!(steps_per_sample("--truth-hz", 0, 1000).is_err());
     }
 }

@@ -6,6 +6,8 @@
 
 use nalgebra::{UnitQuaternion, Vector3};
 
+use crate::mocap_fault::{MocapFault, MocapFaultKind, JUMP_UP_M};
+
 /// NatNet message id of a frame of data.
 pub const FRAME_OF_DATA_ID: u16 = 7;
 
@@ -54,25 +56,57 @@ impl MotiveBody {
     }
 }
 
-/// The datagram Motive would send for the simulator's motion-capture
-/// `sample` of rigid body `rigid_body_id`: the simulation started at
-/// `start_ns` and the frame leaves at `transmit_ns` (both ns on the clock the
-/// consumer reads, CLOCK_MONOTONIC), so capture and transmit ticks carry the
-/// modelled latency plus however late the frame goes out.
-pub fn sample_datagram(
-    frame_number: i32,
+/// The simulator's motion capture as Motive streams it: one rigid body's
+/// NatNet datagrams, numbered, with any scheduled [`MocapFault`] applied. The
+/// one frame builder of the `sim-plant` process and the radio's simulated
+/// Crazyflie.
+#[derive(Debug, Clone)]
+pub struct NatNetEncoder {
     rigid_body_id: i32,
-    sample: &crate::sensors::MocapSample,
     start_ns: u64,
-    transmit_ns: u64,
-) -> Vec<u8> {
-    let timing = FrameTiming {
-        timestamp_s: sample.capture_time_s,
-        mid_exposure_ticks: start_ns + (sample.capture_time_s * 1e9) as u64,
-        transmit_ticks: transmit_ns,
-    };
-    let body = MotiveBody::from_enu(rigid_body_id, &sample.position, &sample.attitude, true);
-    encode_frame(frame_number, &timing, &[body])
+    fault: Option<MocapFault>,
+    frame_number: i32,
+    last_tracked: Option<MotiveBody>,
+}
+
+impl NatNetEncoder {
+    /// Frames of rigid body `rigid_body_id` from a simulation that started at
+    /// `start_ns` (ns, the clock the consumer reads, CLOCK_MONOTONIC), with `fault`.
+    pub fn new(rigid_body_id: i32, start_ns: u64, fault: Option<MocapFault>) -> Self {
+        Self { rigid_body_id, start_ns, fault, frame_number: 0, last_tracked: None }
+    }
+
+    /// The datagram Motive would send for the motion-capture `sample` leaving
+    /// at `transmit_ns` (ns, same clock), so capture and transmit ticks carry
+    /// the modelled latency plus however late the frame goes out; `None` while
+    /// a freeze holds the frame back. Every sample takes a frame number, sent
+    /// or not, as Motive's cameras keep counting.
+    pub fn datagram(&mut self, sample: &crate::sensors::MocapSample, transmit_ns: u64) -> Option<Vec<u8>> {
+        let frame_number = self.frame_number;
+        self.frame_number = self.frame_number.wrapping_add(1);
+        let body = MotiveBody::from_enu(self.rigid_body_id, &sample.position, &sample.attitude, true);
+        let body = match self.fault.and_then(|f| f.active_at(sample.capture_time_s)) {
+            None => {
+                self.last_tracked = Some(body);
+                body
+            }
+            Some(MocapFaultKind::Untracked) => {
+                MotiveBody { tracking_valid: false, ..self.last_tracked.unwrap_or(body) }
+            }
+            Some(MocapFaultKind::Nan) => MotiveBody { position_m: [f32::NAN; 3], ..body },
+            Some(MocapFaultKind::Jump) => {
+                let up = sample.position + Vector3::new(0.0, 0.0, JUMP_UP_M);
+                MotiveBody::from_enu(self.rigid_body_id, &up, &sample.attitude, true)
+            }
+            Some(MocapFaultKind::Freeze) => return None,
+        };
+        let timing = FrameTiming {
+            timestamp_s: sample.capture_time_s,
+            mid_exposure_ticks: self.start_ns + (sample.capture_time_s * 1e9) as u64,
+            transmit_ticks: transmit_ns,
+        };
+        Some(encode_frame(frame_number, &timing, &[body]))
+    }
 }
 
 /// Encodes one NatNet 3.1 frame-of-data datagram (header included) with

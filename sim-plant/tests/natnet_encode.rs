@@ -1,9 +1,12 @@
 //! The simulator's NatNet frames decode with the mocap process's decoder to
-//! the same pose in the bus frame, through Motive's Y-up frame.
+//! the same pose in the bus frame, through Motive's Y-up frame, and its
+//! injected faults reach that decoder as a faulty Motive would send them.
 
 use mocap::decode_frame;
 use nalgebra::{UnitQuaternion, Vector3};
-use sim_plant::natnet_encode::{encode_frame, FrameTiming, MotiveBody, NATNET_VERSION};
+use sim_plant::mocap_fault::{MocapFault, MocapFaultKind};
+use sim_plant::natnet_encode::{encode_frame, FrameTiming, MotiveBody, NatNetEncoder, NATNET_VERSION};
+use sim_plant::sensors::MocapSample;
 
 #[test]
 fn encoded_frames_decode_to_the_same_enu_pose() {
@@ -33,4 +36,57 @@ fn encoded_frames_decode_to_the_same_enu_pose() {
     ));
     assert!(got.angle_to(&attitude) < 1e-5, "{got:?} vs {attitude:?}");
     assert!(!frame.bodies[1].tracking_valid);
+}
+
+/// The frames of a vehicle climbing at 0.1 m/s, captured at 100 Hz for 3 s,
+/// through an encoder with `fault` from 1 s for 1 s, as the mocap process
+/// decodes them: (capture time, decoded body) of every frame sent.
+fn decoded_through(kind: MocapFaultKind) -> Vec<(f64, mocap::BodyObservation)> {
+    let version = natnet::Version::from_bytes(NATNET_VERSION);
+    let fault = MocapFault { kind, start_s: 1.0, duration_s: 1.0 };
+    let mut encoder = NatNetEncoder::new(7, 1_000_000_000, Some(fault));
+    (0..300)
+        .filter_map(|i| {
+            let t = f64::from(i) * 0.01;
+            let sample = MocapSample {
+                capture_time_s: t,
+                delivery_time_s: t + 0.005,
+                position: Vector3::new(0.2, -0.3, 0.5 + 0.1 * t),
+                attitude: UnitQuaternion::from_euler_angles(0.0, 0.0, 0.3),
+            };
+            let datagram = encoder.datagram(&sample, 1_000_000_000 + ((t + 0.005) * 1e9) as u64)?;
+            let frame = decode_frame(&datagram, version, 1e9).unwrap();
+            assert_eq!(frame.frame_number, i, "every capture takes a frame number");
+            Some((t, frame.bodies[0]))
+        })
+        .collect()
+}
+
+fn z_at(frames: &[(f64, mocap::BodyObservation)], t: f64) -> (f64, bool) {
+    let (_, body) = frames.iter().find(|(at, _)| (at - t).abs() < 1e-9).unwrap();
+    (body.position_m[2], body.tracking_valid)
+}
+
+#[test]
+fn faults_reach_the_mocap_decoder_as_motive_would_send_them() {
+    let close = |a: f64, b: f64| (a - b).abs() < 1e-5;
+    // Untracked: the last tracked position (frame at 0.99 s, z = 0.599), tracking bit cleared.
+    let untracked = decoded_through(MocapFaultKind::Untracked);
+    let (z, tracked) = z_at(&untracked, 1.5);
+    assert!(close(z, 0.599) && !tracked, "{z} {tracked}");
+    let (z, tracked) = z_at(&untracked, 2.0);
+    assert!(close(z, 0.7) && tracked, "tracked again after the window: {z} {tracked}");
+    // NaN: the decoder refuses it as untracked and hands on no NaN.
+    let nan = decoded_through(MocapFaultKind::Nan);
+    let (_, body) = nan.iter().find(|(t, _)| (t - 1.5).abs() < 1e-9).unwrap();
+    assert!(!body.tracking_valid && body.position_m.iter().all(|v| v.is_finite()), "{body:?}");
+    // Jump: 1 m up, still tracked.
+    let jump = decoded_through(MocapFaultKind::Jump);
+    let (z, tracked) = z_at(&jump, 1.5);
+    assert!(close(z, 1.65) && tracked, "{z} {tracked}");
+    assert!(close(z_at(&jump, 0.5).0, 0.55));
+    // Freeze: no frames captured in [1, 2) s are sent.
+    let frozen = decoded_through(MocapFaultKind::Freeze);
+    assert_eq!(frozen.len(), 200);
+    assert!(frozen.iter().all(|(t, _)| !(1.0..2.0).contains(t)));
 }

@@ -12,7 +12,8 @@
 //!
 //! `--uri sim://` flies the link-level simulated Crazyflie
 //! (`radio::sim_link`) through the same crazyflie-lib code, serving NatNet
-//! frames like Motive when `--natnet-target` is given; `--uri udp://` flies
+//! frames like Motive when `--natnet-target` is given and its true state on
+//! `<vehicle>/truth` (simulation only); `--uri udp://` flies
 //! a firmware SITL or `sim-crazyflie` over cflib's UDP protocol.
 
 use std::time::Duration;
@@ -21,7 +22,7 @@ use clap::Parser;
 use crazyflie_link::Connection;
 use ipc_types::{
     monotonic_now_ns, node_with_prefix, open_publisher, open_subscriber, AttitudeSetpoint, FlightEvent,
-    FlightEventKind, Pose, ProcessState, VehicleTelemetry,
+    FlightEventKind, Pose, ProcessState, SimTruth, VehicleTelemetry,
 };
 use radio::convert::external_pose_args;
 use radio::downlink::DownlinkWatch;
@@ -60,6 +61,10 @@ struct Args {
     /// ... for this long, s.
     #[arg(long, default_value_t = 1.0)]
     sim_drop_link_for_s: f64,
+    /// `sim://` only: rate of the simulated vehicle's true state on
+    /// `<vehicle>/truth`, Hz (a divisor of the physics rate).
+    #[arg(long, default_value_t = sim_plant::truth::DEFAULT_TRUTH_HZ)]
+    truth_hz: u32,
 }
 
 fn main() -> anyhow::Result<()> {
@@ -83,6 +88,8 @@ struct Bus {
     events: ipc_types::StreamSubscriber<FlightEvent>,
     telemetry: ipc_types::StreamPublisher<VehicleTelemetry>,
     heartbeat: runtime::HeartbeatSender,
+    /// `sim://` only: the simulated vehicle's true state, published as it is sampled.
+    truth: Option<(ipc_types::StreamPublisher<SimTruth>, radio::sim_link::SimHandle)>,
 }
 
 /// Counters over the whole run.
@@ -182,6 +189,13 @@ async fn run(args: &Args) -> anyhow::Result<()> {
                 events: open_subscriber::<FlightEvent>(&node, &args.vehicle.name)?,
                 telemetry: open_publisher::<VehicleTelemetry>(&node, &args.vehicle.name)?,
                 heartbeat: runtime::HeartbeatSender::open(&node, &args.vehicle.name, "radio")?,
+                truth: match &sim_handle {
+                    Some(handle) => {
+                        handle.tap_truth("--truth-hz", args.truth_hz).map_err(anyhow::Error::msg)?;
+                        Some((open_publisher::<SimTruth>(&node, &args.vehicle.name)?, handle.clone()))
+                    }
+                    None => None,
+                },
             };
             bus_node = Some((node, bus));
         }
@@ -284,6 +298,11 @@ async fn session(
                 last_index = Some(tick.index);
                 bus.heartbeat.beat(if stalled { ProcessState::Degraded } else { ProcessState::Running });
                 let now_ns = monotonic_now_ns();
+                if let Some((publisher, vehicle)) = &bus.truth {
+                    for sample in vehicle.take_truth() {
+                        publisher.publish(sample)?;
+                    }
+                }
                 if emergency_requested(&bus.events)? {
                     gate.emergency_stop();
                     last_emergency_ns = None;

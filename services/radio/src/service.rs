@@ -442,7 +442,8 @@ mod tests {
     fn a_setpoint_computed_from_an_old_pose_is_stale_one_computed_without_a_pose_is_not() {
         let ms = 1_000_000;
         let mut gate = SetpointGate::default();
-        let from_old_pose = AttitudeSetpoint { pose_timestamp_ns: 1000 * ms - 251 * ms, ..setpoint(1000 * ms, 40000.0) };
+        let from_old_pose =
+            AttitudeSetpoint { pose_timestamp_ns: 1000 * ms - 251 * ms, ..setpoint(1000 * ms, 40000.0) };
         assert_eq!(gate.tick(1000 * ms, Some(&from_old_pose)), Outgoing::Nothing, "a pose 251 ms old");
         let from_recent_pose = AttitudeSetpoint { pose_timestamp_ns: 1000 * ms - 250 * ms, ..from_old_pose };
         assert!(matches!(gate.tick(1000 * ms, Some(&from_recent_pose)), Outgoing::UnlockThen(_)));

@@ -14,7 +14,10 @@
 //! `flightmode.stabModeYaw`), the commander watchdog (level after 500 ms,
 //! stop after 2 s), stop and notify-stop packets, external poses, supervisor
 //! and localization emergency stops, parameter writes, and streams the log
-//! blocks it is asked for. Every packet that arrives is also kept, with the
+//! blocks it is asked for. Its motion capture goes out as NatNet frames
+//! (with any injected fault) and, when tapped, its true state is queued for
+//! the `<vehicle>/truth` stream ([`SimHandle::tap_truth`]). Every packet
+//! that arrives is also kept, with the
 //! time it was handed to the link and the time it arrived, for tests
 //! ([`SimHandle::uplink`]) and as JSON lines ([`SimHandle::log_uplink_to`]).
 //!
@@ -31,11 +34,13 @@ use std::time::{Duration, Instant};
 use async_trait::async_trait;
 use attitude_lqr::AttitudeCommand;
 use crazyflie_link::{ConnectionStatus, ConnectionTrait, Packet, RadioLinkStatistics};
-use ipc_types::monotonic_now_ns;
+use ipc_types::{monotonic_now_ns, SampleHeader, SimTruth};
 use sim_plant::commander_watchdog::{CommanderWatchdog, MOTORS_OFF};
-use sim_plant::lockstep::{Simulation, Start};
-use sim_plant::natnet_encode::sample_datagram;
+use sim_plant::lockstep::{steps_per_sample, Simulation, Start};
+use sim_plant::mocap_fault::MocapFault;
+use sim_plant::natnet_encode::NatNetEncoder;
 use sim_plant::plant_file::PlantConfig;
+use sim_plant::truth::truth;
 use tokio::sync::mpsc;
 
 use crate::convert::{decode_external_pose, legacy_thrust, LegacyPacket};
@@ -89,25 +94,33 @@ const PARAM_TOC: [(&str, &str); 3] =
 pub struct NatNetOut {
     socket: std::net::UdpSocket,
     target: std::net::SocketAddr,
-    rigid_body_id: i32,
-    frames: i32,
-    start_ns: u64,
+    encoder: NatNetEncoder,
 }
 
 impl NatNetOut {
-    /// Frames of rigid body `rigid_body_id` to `target`, sent from an ephemeral loopback port.
-    pub fn new(target: std::net::SocketAddr, rigid_body_id: i32) -> std::io::Result<Self> {
+    /// Frames of rigid body `rigid_body_id` to `target`, sent from an
+    /// ephemeral loopback port, with `fault` injected.
+    pub fn new(target: std::net::SocketAddr, rigid_body_id: i32, fault: Option<MocapFault>) -> std::io::Result<Self> {
         let socket = std::net::UdpSocket::bind("127.0.0.1:0")?;
-        Ok(Self { socket, target, rigid_body_id, frames: 0, start_ns: monotonic_now_ns() })
+        Ok(Self { socket, target, encoder: NatNetEncoder::new(rigid_body_id, monotonic_now_ns(), fault) })
     }
 
     fn send(&mut self, frame: &sim_plant::sensors::MocapSample) {
-        let datagram = sample_datagram(self.frames, self.rigid_body_id, frame, self.start_ns, monotonic_now_ns());
+        let Some(datagram) = self.encoder.datagram(frame, monotonic_now_ns()) else { return };
         if let Err(e) = self.socket.send_to(&datagram, self.target) {
             tracing::warn!("NatNet frame not sent: {e}");
         }
-        self.frames = self.frames.wrapping_add(1);
     }
+}
+
+/// How many true states [`SimHandle::take_truth`] keeps between takes (5 s at 200 Hz); older ones are dropped.
+pub const KEPT_TRUTH: usize = 1000;
+
+/// True states sampled every `every_steps` physics steps, waiting to be taken.
+struct TruthTap {
+    every_steps: u64,
+    sequence: u64,
+    queue: VecDeque<SimTruth>,
 }
 
 /// One packet the simulated Crazyflie received, as decoded.
@@ -163,6 +176,8 @@ struct State {
     sim: Simulation,
     physics_hz: u32,
     start: Instant,
+    /// `start` on CLOCK_MONOTONIC, ns.
+    start_ns: u64,
     steps: u64,
     thrust_locked: bool,
     emergency: bool,
@@ -183,6 +198,7 @@ struct State {
     /// The link is back and `held` is being delivered: new packets queue behind it.
     draining: bool,
     natnet: Option<NatNetOut>,
+    truth: Option<TruthTap>,
 }
 
 /// How many received packets [`SimHandle::uplink`] keeps (about 3 minutes of a flight).
@@ -303,6 +319,22 @@ impl SimHandle {
     pub fn connect(&self) -> SimCrazyflie {
         self.0.connect()
     }
+
+    /// From now on sample the true state at `rate_hz` (a divisor of the
+    /// physics rate; the error names `flag` otherwise) for [`Self::take_truth`].
+    pub fn tap_truth(&self, flag: &str, rate_hz: u32) -> Result<(), String> {
+        let mut s = self.0.lock();
+        let every_steps = steps_per_sample(flag, rate_hz, s.physics_hz)?;
+        s.truth = Some(TruthTap { every_steps, sequence: 0, queue: VecDeque::new() });
+        Ok(())
+    }
+
+    /// The true states sampled since the last take, oldest first (at most
+    /// [`KEPT_TRUTH`]), stamped with the CLOCK_MONOTONIC instant their
+    /// simulated time stands for.
+    pub fn take_truth(&self) -> Vec<SimTruth> {
+        self.0.lock().truth.as_mut().map(|tap| tap.queue.drain(..).collect()).unwrap_or_default()
+    }
 }
 
 impl SimCrazyflie {
@@ -318,6 +350,7 @@ impl SimCrazyflie {
             sim: Simulation::new(plant, Start::OnFloor { x: 0.0, y: 0.0, yaw: 0.0 }, seed),
             physics_hz: plant.physics_rate_hz,
             start: Instant::now(),
+            start_ns: monotonic_now_ns(),
             steps: 0,
             thrust_locked: true,
             emergency: false,
@@ -335,6 +368,7 @@ impl SimCrazyflie {
             held: VecDeque::new(),
             draining: false,
             natnet,
+            truth: None,
         };
         let (tx, _) = mpsc::unbounded_channel();
         let link = LinkEnd { downlink: tx, status: Arc::new(LinkStatus::closed("not connected")) };
@@ -376,6 +410,7 @@ fn run_physics(vehicle: std::sync::Weak<Shared>) {
                     natnet.send(&frame);
                 }
                 s.steps += 1;
+                s.sample_truth();
                 let time_ms = s.sim.time_ns() / 1_000_000;
                 let values = s.log_values();
                 let link_up = s.link_up;
@@ -401,6 +436,17 @@ fn run_physics(vehicle: std::sync::Weak<Shared>) {
 }
 
 impl State {
+    /// Queues the true state when the truth is tapped and a sample is due.
+    fn sample_truth(&mut self) {
+        let (steps, stamp_ns) = (self.steps, self.start_ns + self.sim.time_ns());
+        let Some(tap) = self.truth.as_mut().filter(|tap| steps.is_multiple_of(tap.every_steps)) else { return };
+        if tap.queue.len() == KEPT_TRUTH {
+            tap.queue.pop_front();
+        }
+        tap.queue.push_back(truth(&self.sim, SampleHeader::new(stamp_ns, tap.sequence)));
+        tap.sequence += 1;
+    }
+
     /// What the firmware flies now: the newest setpoint through the thrust
     /// lock, the emergency stop and the commander watchdog.
     fn commanded(&mut self, now: Instant) -> AttitudeCommand {

@@ -5,6 +5,7 @@ use std::net::SocketAddr;
 use std::path::PathBuf;
 
 use anyhow::Context;
+use sim_plant::mocap_fault::MocapFaultArgs;
 use sim_plant::plant_file::PlantConfig;
 
 use crate::sim_link::{NatNetOut, SimCrazyflie, SimHandle};
@@ -26,6 +27,9 @@ pub struct SimVehicleArgs {
     /// and the decoded packet).
     #[arg(long)]
     pub sim_uplink_log: Option<PathBuf>,
+    /// Simulated Crazyflie: faults of its motion capture.
+    #[command(flatten)]
+    pub mocap_fault: MocapFaultArgs,
 }
 
 impl SimVehicleArgs {
@@ -36,8 +40,9 @@ impl SimVehicleArgs {
             Some(file) => PlantConfig::load(file)?,
             None => PlantConfig::thesis_default(),
         };
+        let fault = self.mocap_fault.fault().map_err(anyhow::Error::msg)?;
         let natnet = match self.natnet_target {
-            Some(target) => Some(NatNetOut::new(target, rigid_body_id.max(1)).context("NatNet socket")?),
+            Some(target) => Some(NatNetOut::new(target, rigid_body_id.max(1), fault).context("NatNet socket")?),
             None => None,
         };
         let (link, handle) = SimCrazyflie::with_natnet(&plant, self.seed, natnet);

@@ -197,3 +197,21 @@ async fn after_a_link_loss_the_lib_sees_the_disconnect_and_a_new_connection_find
     assert!(matches!(decision, service::Outgoing::UnlockThen(_)), "a new link unlocks first");
     service::send(&cf, decision).await.unwrap();
 }
+
+#[test]
+fn the_tapped_truth_comes_at_its_rate_stamped_by_simulated_time() {
+    let (_sim, handle) = SimCrazyflie::new(&PlantConfig::thesis_default(), 1);
+    let err = handle.tap_truth("--truth-hz", 300).unwrap_err();
+    assert!(err.contains("--truth-hz 300") && err.contains("1000 Hz"), "{err}");
+    handle.tap_truth("--truth-hz", 200).unwrap();
+    std::thread::sleep(Duration::from_millis(500));
+    let truth = handle.take_truth();
+    assert!((80..=120).contains(&truth.len()), "{} samples in 0.5 s at 200 Hz", truth.len());
+    for pair in truth.windows(2) {
+        assert_eq!(pair[1].header.sequence, pair[0].header.sequence + 1);
+        assert!((pair[1].sim_time_s - pair[0].sim_time_s - 0.005).abs() < 1e-9);
+        assert_eq!(pair[1].header.timestamp_ns - pair[0].header.timestamp_ns, 5_000_000);
+    }
+    assert!(truth.iter().all(|t| t.on_floor == 1 && t.motor_pwm == [0; 4]), "resting, motors off");
+    assert!(handle.take_truth().len() < truth.len(), "a take empties the queue");
+}

@@ -2,7 +2,9 @@
 //! plant file's rate (1 kHz) on an absolute-deadline loop, the firmware
 //! attitude law at 500 Hz inside it (both from `lockstep::Simulation`),
 //! attitude setpoints from `<vehicle>/setpoint`, `<vehicle>/vehicle-telemetry`
-//! out, and motion capture served as NatNet frames over UDP, like Motive.
+//! out, motion capture served as NatNet frames over UDP, like Motive (with
+//! any `--mocap-fault` injected into them), and the true state on
+//! `<vehicle>/truth` (simulation only) for tests.
 
 use std::net::{SocketAddr, UdpSocket};
 use std::path::PathBuf;
@@ -11,14 +13,16 @@ use anyhow::Context;
 use attitude_lqr::AttitudeCommand;
 use clap::Parser;
 use ipc_types::{
-    monotonic_now_ns, node_with_prefix, open_publisher, open_subscriber, AttitudeSetpoint, ProcessState,
-    SampleHeader, VehicleTelemetry,
+    monotonic_now_ns, node_with_prefix, open_publisher, open_subscriber, AttitudeSetpoint, ProcessState, SampleHeader,
+    SimTruth, VehicleTelemetry,
 };
 use runtime::DeadlineTimer;
 use sim_plant::commander_watchdog::CommanderWatchdog;
-use sim_plant::lockstep::{Simulation, Start};
-use sim_plant::natnet_encode::sample_datagram;
+use sim_plant::lockstep::{steps_per_sample, Simulation, Start};
+use sim_plant::mocap_fault::MocapFaultArgs;
+use sim_plant::natnet_encode::NatNetEncoder;
 use sim_plant::plant_file::PlantConfig;
+use sim_plant::truth::{truth, DEFAULT_TRUTH_HZ};
 
 /// Command line of the `sim-plant` process.
 #[derive(Debug, Parser)]
@@ -41,6 +45,11 @@ struct Args {
     /// Vehicle telemetry rate, Hz (a divisor of the physics rate).
     #[arg(long, default_value_t = 100)]
     telemetry_hz: u32,
+    /// Rate of the true state on `<vehicle>/truth` (simulation only), Hz (a divisor of the physics rate).
+    #[arg(long, default_value_t = DEFAULT_TRUTH_HZ)]
+    truth_hz: u32,
+    #[command(flatten)]
+    mocap_fault: MocapFaultArgs,
     /// Seed of the sensor noise.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -71,23 +80,26 @@ fn main() -> anyhow::Result<()> {
         None => PlantConfig::thesis_default(),
     };
     let physics_hz = plant.physics_rate_hz;
-    anyhow::ensure!(
-        args.telemetry_hz > 0 && physics_hz % args.telemetry_hz == 0,
-        "--telemetry-hz {} must divide the physics rate {physics_hz} Hz",
-        args.telemetry_hz
-    );
+    let telemetry_every =
+        steps_per_sample("--telemetry-hz", args.telemetry_hz, physics_hz).map_err(anyhow::Error::msg)?;
+    let truth_every = steps_per_sample("--truth-hz", args.truth_hz, physics_hz).map_err(anyhow::Error::msg)?;
+    let mocap_fault = args.mocap_fault.fault().map_err(anyhow::Error::msg)?;
     let node = node_with_prefix("sim-plant", None)?;
     let setpoints = open_subscriber::<AttitudeSetpoint>(&node, &args.vehicle.name)?;
     let telemetry_out = open_publisher::<VehicleTelemetry>(&node, &args.vehicle.name)?;
+    let truth_out = open_publisher::<SimTruth>(&node, &args.vehicle.name)?;
     let mut heartbeat = runtime::HeartbeatSender::open(&node, &args.vehicle.name, "sim-plant")?;
     let socket = UdpSocket::bind(args.natnet_bind).with_context(|| format!("bind {}", args.natnet_bind))?;
     tracing::info!(physics_hz, mocap_hz = plant.mocap.rate_hz, natnet = %args.natnet_target, "simulating in real time");
+    if let Some(fault) = mocap_fault {
+        tracing::warn!(?fault, "fault injection: motion capture");
+    }
 
     let mut sim = Simulation::new(&plant, Start::OnFloor { x: 0.0, y: 0.0, yaw: 0.0 }, args.seed);
-    let telemetry_every = u64::from(physics_hz / args.telemetry_hz);
     let mut timer = DeadlineTimer::at_rate_hz(f64::from(physics_hz));
     let start_ns = monotonic_now_ns();
-    let (mut steps, mut frames, mut sent_telemetry) = (0u64, 0i32, 0u64);
+    let mut natnet = NatNetEncoder::new(args.rigid_body_id, start_ns, mocap_fault);
+    let (mut steps, mut frames, mut sent_telemetry, mut sent_truth) = (0u64, 0u64, 0u64, 0u64);
     let mut command = AttitudeCommand { euler: [0.0; 3], thrust_pwm: 0.0 };
     let mut last_setpoint_ns: Option<u64> = None;
     let mut watchdog = CommanderWatchdog::default();
@@ -105,17 +117,20 @@ fn main() -> anyhow::Result<()> {
         // Simulated time is the time since the start (tick n ends step n): the
         // steps of deadlines the loop missed are caught up here.
         while steps < tick.index {
-            if let Some(frame) = sim.step() {
-                let datagram = sample_datagram(frames, args.rigid_body_id, &frame, start_ns, monotonic_now_ns());
+            if let Some(datagram) = sim.step().and_then(|frame| natnet.datagram(&frame, monotonic_now_ns())) {
                 if let Err(e) = socket.send_to(&datagram, args.natnet_target) {
                     tracing::warn!("NatNet frame not sent: {e}");
                 }
-                frames = frames.wrapping_add(1);
+                frames += 1;
             }
             steps += 1;
             if steps.is_multiple_of(telemetry_every) {
                 telemetry_out.publish(telemetry(&sim, sent_telemetry))?;
                 sent_telemetry += 1;
+            }
+            if steps.is_multiple_of(truth_every) {
+                truth_out.publish(truth(&sim, SampleHeader::new(start_ns + sim.time_ns(), sent_truth)))?;
+                sent_truth += 1;
             }
         }
     }
