@@ -2,6 +2,8 @@
 
 use std::path::Path;
 
+use crate::pose_gate::PoseGateConfig;
+use failsafe::FailsafeLimits;
 use serde::Deserialize;
 use sim_plant::config_error::{parse_toml, read_toml, require_non_negative, require_positive, ConfigError};
 
@@ -136,6 +138,10 @@ pub struct ControllerConfig {
     pub touchdown: TouchdownConfig,
     /// MRAC design.
     pub mrac: MracConfig,
+    /// Which poses are believed.
+    pub pose_gate: PoseGateConfig,
+    /// When the failsafe supervisor acts, and how it flies.
+    pub failsafe: FailsafeLimits,
 }
 
 impl ControllerConfig {
@@ -201,6 +207,10 @@ impl ControllerConfig {
                 format!("needs 1 to {} centres (one weight is the bias)", ipc_types::MAX_ADAPTIVE_WEIGHTS - 1),
             ));
         }
+        require_positive(file, "pose_gate.max_speed_m_s", self.pose_gate.max_speed_m_s)?;
+        require_positive(file, "pose_gate.max_gap_s", self.pose_gate.max_gap_s)?;
+        require_non_negative(file, "pose_gate.margin_m", self.pose_gate.margin_m)?;
+        self.failsafe.check().map_err(|bad| ConfigError::invalid(file, format!("failsafe.{}", bad.key), bad.reason))?;
         let a = nalgebra::Matrix2::from_fn(|i, j| self.mrac.reference_a[i][j]);
         let stable = a.complex_eigenvalues().iter().all(|e| e.re < 0.0);
         if !stable || a.iter().chain(&self.mrac.reference_b).any(|v| !v.is_finite()) {
@@ -236,6 +246,10 @@ mod tests {
         let unstable = DEFAULT_CONTROLLER_TOML.replace("[-5.416, -7.027]", "[5.416, -7.027]");
         let config: ControllerConfig = parse_toml(&unstable, Path::new("c.toml")).unwrap();
         assert!(config.validate(Path::new("c.toml")).unwrap_err().to_string().contains("stable"));
+        let late = DEFAULT_CONTROLLER_TOML.replace("pose_timeout_s = 0.1", "pose_timeout_s = 0.01");
+        let config: ControllerConfig = parse_toml(&late, Path::new("c.toml")).unwrap();
+        let err = config.validate(Path::new("c.toml")).unwrap_err().to_string();
+        assert!(err.contains("failsafe.pose_freeze_after_s"), "{err}");
     }
 
     #[test]

@@ -7,10 +7,13 @@ pub mod config;
 pub mod lyapunov;
 pub mod mrac;
 pub mod pid;
+pub mod pose_gate;
 pub mod position;
 pub mod reference_model;
 pub mod regressors;
+pub mod supervised;
 pub mod velocity;
 
 pub use config::ControllerConfig;
 pub use position::{ControlOutput, ControllerChoice, PositionController};
+pub use supervised::{ExternalInputs, SupervisedController, SupervisedOutput};

@@ -1,20 +1,26 @@
-//! `controller`: the position controller as a process. A 200 Hz
+//! `controller`: the supervised position controller as a process. A 200 Hz
 //! absolute-deadline loop feeds every new `<vehicle>/pose` and the newest
-//! `<vehicle>/position-command` to [`PositionController`], publishes
-//! `<vehicle>/setpoint` and `<vehicle>/controller-telemetry`, and counts its
+//! `<vehicle>/position-command` to [`SupervisedController`], with the
+//! operator's `<vehicle>/events` and the battery and link from
+//! `<vehicle>/vehicle-telemetry`; publishes `<vehicle>/setpoint`,
+//! `<vehicle>/controller-telemetry` and `<vehicle>/failsafe`, and counts its
 //! own deadline misses in the telemetry.
 
 use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::Parser;
-use controller::{ControllerChoice, ControllerConfig, PositionController};
+use controller::{ControllerChoice, ControllerConfig, ExternalInputs, SupervisedController};
+use failsafe::{Geofence, OperatorRequest};
 use ipc_types::{
-    node_with_prefix, open_publisher, open_subscriber, AttitudeSetpoint, ControllerTelemetry, Pose, PositionCommand,
-    SampleHeader,
+    node_with_prefix, open_publisher, open_subscriber, AttitudeSetpoint, ControllerTelemetry, FailsafeState,
+    FlightEvent, FlightEventKind, Pose, PositionCommand, ProcessState, SampleHeader, VehicleTelemetry,
 };
 use runtime::DeadlineTimer;
 use sim_plant::plant_file::PlantConfig;
+
+/// Vehicle telemetry silent for this long means the link to the vehicle is lost, ns.
+const LINK_SILENT_NS: u64 = 500_000_000;
 
 /// Command line of the `controller` process.
 #[derive(Debug, Parser)]
@@ -25,12 +31,22 @@ struct Args {
     /// Altitude law: pid, mrac-linear or mrac-rbf.
     #[arg(long, default_value = "mrac-rbf")]
     controller: String,
-    /// Controller file (gains, MRAC design, rate); the thesis's without it.
+    /// Controller file (gains, MRAC design, rate, pose gate, failsafe limits); the thesis's without it.
     #[arg(long)]
     controller_config: Option<PathBuf>,
     /// Plant file naming the vehicle file and the floor height; the embedded thesis plant without it.
     #[arg(long)]
     plant: Option<PathBuf>,
+    /// Geofence as JSON, `{"min_m":[x,y,z],"max_m":[x,y,z],"hard_margin_m":m,"max_speed_m_s":v}`
+    /// (world ENU, m; `flightstack launch` passes the profile's); none without it.
+    #[arg(long, value_parser = parse_geofence)]
+    geofence: Option<Geofence>,
+}
+
+fn parse_geofence(text: &str) -> Result<Geofence, String> {
+    let fence: Geofence = serde_json::from_str(text).map_err(|e| format!("not a geofence: {e}"))?;
+    fence.check().map_err(|(key, reason)| format!("{key}: {reason}"))?;
+    Ok(fence)
 }
 
 fn main() -> anyhow::Result<()> {
@@ -48,28 +64,66 @@ fn main() -> anyhow::Result<()> {
         None => PlantConfig::thesis_default(),
     };
     let ground_z = plant.floor_z_m + plant.vehicle.geometry.contact_offset_m;
+    let vehicle = &args.vehicle.name;
     let node = node_with_prefix("controller", None)?;
-    let poses = open_subscriber::<Pose>(&node, &args.vehicle.name)?;
-    let commands = open_subscriber::<PositionCommand>(&node, &args.vehicle.name)?;
-    let setpoints = open_publisher::<AttitudeSetpoint>(&node, &args.vehicle.name)?;
-    let telemetry = open_publisher::<ControllerTelemetry>(&node, &args.vehicle.name)?;
-    let mut law = PositionController::new(config.clone(), choice, &plant.vehicle, ground_z);
-    tracing::info!(controller = choice.name(), rate_hz = config.rate_hz, "controlling");
+    let poses = open_subscriber::<Pose>(&node, vehicle)?;
+    let commands = open_subscriber::<PositionCommand>(&node, vehicle)?;
+    let events = open_subscriber::<FlightEvent>(&node, vehicle)?;
+    let vehicle_telemetry = open_subscriber::<VehicleTelemetry>(&node, vehicle)?;
+    let setpoints = open_publisher::<AttitudeSetpoint>(&node, vehicle)?;
+    let telemetry = open_publisher::<ControllerTelemetry>(&node, vehicle)?;
+    let failsafe_out = open_publisher::<FailsafeState>(&node, vehicle)?;
+    let mut heartbeat = runtime::HeartbeatSender::open(&node, vehicle, "controller")?;
+    let mut law = SupervisedController::new(config.clone(), choice, &plant.vehicle, ground_z, args.geofence);
+    tracing::info!(controller = choice.name(), rate_hz = config.rate_hz, geofence = ?args.geofence, "controlling");
 
     let mut timer = DeadlineTimer::at_rate_hz(config.rate_hz);
-    let mut command = PositionCommand::default();
+    let mut command: Option<PositionCommand> = None;
+    let mut newest_vehicle: Option<VehicleTelemetry> = None;
+    let mut last_action = law.decision().action;
     let mut sequence = 0u64;
     while !runtime::shutdown::requested() {
         timer.wait();
-        poses.drain(|pose| law.observe_pose(&pose))?;
+        heartbeat.beat(ProcessState::Running);
+        poses.drain(|pose| {
+            law.observe_pose(&pose);
+        })?;
         if let Some(newest) = commands.latest()? {
-            command = newest;
+            command = Some(newest);
         }
-        let mut out = law.update(&command, SampleHeader::now(sequence));
-        out.telemetry.deadline_misses = timer.missed_count();
+        if let Some(newest) = vehicle_telemetry.latest()? {
+            newest_vehicle = Some(newest);
+        }
+        let mut operator = None;
+        events.drain(|event| match event.kind() {
+            Ok(FlightEventKind::EmergencyStop) => operator = Some(OperatorRequest::EmergencyStop),
+            Ok(FlightEventKind::LandNow) if operator.is_none() => operator = Some(OperatorRequest::LandNow),
+            Ok(_) => {}
+            Err(e) => tracing::warn!("ignored event: {e}"),
+        })?;
+        let header = SampleHeader::now(sequence);
+        let external = ExternalInputs {
+            heartbeat_age_ns: None,
+            link_lost: newest_vehicle
+                .is_some_and(|t| header.timestamp_ns.saturating_sub(t.header.timestamp_ns) > LINK_SILENT_NS),
+            battery_v: newest_vehicle.map(|t| f64::from(t.battery_v)),
+            operator,
+        };
+        let mut out = law.update(command.as_ref(), header, &external);
+        out.control.telemetry.deadline_misses = timer.missed_count();
+        let decision = law.decision();
+        if decision.action != last_action {
+            tracing::warn!(action = ?decision.action, reason = ?decision.reason, "failsafe");
+            last_action = decision.action;
+        }
         // A non-finite output is refused by the bus; the vehicle then keeps
         // the last setpoint until the firmware watchdog acts.
-        for result in [setpoints.publish(out.setpoint), telemetry.publish(out.telemetry)] {
+        let results = [
+            setpoints.publish(out.control.setpoint),
+            telemetry.publish(out.control.telemetry),
+            failsafe_out.publish(out.failsafe),
+        ];
+        for result in results {
             if let Err(e) = result {
                 tracing::error!("not published: {e}");
             }

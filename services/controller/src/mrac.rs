@@ -74,8 +74,10 @@ impl Mrac {
     }
 
     /// One update at height `height_m` above ground with vertical speed
-    /// `speed_m_s` and command `height_cmd_m`, over `dt_s`.
-    pub fn update(&mut self, height_m: f64, speed_m_s: f64, height_cmd_m: f64, dt_s: f64) -> MracOutput {
+    /// `speed_m_s` and command `height_cmd_m`, over `dt_s`. With `adapt`
+    /// false the weights stay as they are (a stale or untracked pose: the
+    /// error is not to be believed); the reference model steps on.
+    pub fn update(&mut self, height_m: f64, speed_m_s: f64, height_cmd_m: f64, dt_s: f64, adapt: bool) -> MracOutput {
         let n = self.regressors.len();
         self.regressors.evaluate(height_m, &mut self.phi[..n]);
         let reference = self.reference.step(height_cmd_m);
@@ -84,7 +86,7 @@ impl Mrac {
             ErrorSignal::SecondState => reference[1],
         };
         let error = Vector2::new(height_m - reference[0], speed_m_s - speed_reference);
-        let gain = self.gamma * error.dot(&self.p_b) * dt_s;
+        let gain = if adapt { self.gamma * error.dot(&self.p_b) * dt_s } else { 0.0 };
         for (w, phi) in self.weights[..n].iter_mut().zip(&self.phi[..n]) {
             let step = gain * phi;
             let outward = (*w >= self.weight_limit && step > 0.0) || (*w <= -self.weight_limit && step < 0.0);
@@ -132,12 +134,17 @@ mod tests {
         let config = ControllerConfig::thesis();
         let mut mrac = Mrac::new(&config.mrac, Regressors::Linear, 0.005);
         mrac.reset(0.05, 0.0);
-        let mut out = mrac.update(0.05, 0.0, 0.0, 0.005);
+        let mut out = mrac.update(0.05, 0.0, 0.0, 0.005, true);
         for _ in 0..200 {
             // Pushed up by an unmodelled lift: held 5 cm above a ground command.
-            out = mrac.update(0.05, 0.0, 0.0, 0.005);
+            out = mrac.update(0.05, 0.0, 0.0, 0.005, true);
         }
         assert!(out.error[0] > 0.0 && out.acceleration < 0.0, "{out:?}");
+        let weights = mrac.weights().to_vec();
+        for _ in 0..200 {
+            mrac.update(0.05, 0.0, 0.0, 0.005, false);
+        }
+        assert_eq!(mrac.weights(), &weights[..], "frozen");
         mrac.reset(0.0, 0.0);
         assert!(mrac.weights().iter().all(|&w| w == 0.0));
     }
@@ -147,7 +154,7 @@ mod tests {
         let config = ControllerConfig::thesis();
         let mut mrac = Mrac::new(&config.mrac, Regressors::rbf(&config.mrac.rbf), 0.005);
         for _ in 0..200_000 {
-            mrac.update(1.0, 0.0, 0.0, 0.005);
+            mrac.update(1.0, 0.0, 0.0, 0.005, true);
         }
         assert!(mrac.weights().iter().all(|w| w.abs() <= config.mrac.weight_limit));
         assert!(mrac.weights().iter().any(|w| (w.abs() - config.mrac.weight_limit).abs() < 1e-12));
@@ -165,7 +172,7 @@ mod tests {
             .map(|_| {
                 let mut next = *mrac.reference();
                 let height = next.step(step_m)[0];
-                mrac.update(height, next.height_rate_m_s(step_m), step_m, 0.005)
+                mrac.update(height, next.height_rate_m_s(step_m), step_m, 0.005, true)
             })
             .collect();
         (outputs, mrac.weights().to_vec())

@@ -47,6 +47,17 @@ impl Pid {
         PidTerms { proportional: self.kp * error, integral: self.integral, derivative: self.kd * error_rate }
     }
 
+    /// The terms for `error` and `error_rate` with the integral held as it
+    /// is (a stale measurement must not wind it).
+    pub fn hold(&self, error: f64, error_rate: f64) -> PidTerms {
+        PidTerms { proportional: self.kp * error, integral: self.integral, derivative: self.kd * error_rate }
+    }
+
+    /// The integral term, in the axis' output unit.
+    pub fn integral(&self) -> f64 {
+        self.integral
+    }
+
     /// Clears the integral.
     pub fn reset(&mut self) {
         self.integral = 0.0;
@@ -71,6 +82,8 @@ mod tests {
             pid.update(1.0, 0.0, 0.1, 0.0);
         }
         assert_eq!(pid.update(1.0, 0.0, 0.1, 0.0).integral, 1.0);
+        assert_eq!(pid.hold(0.5, 0.0).integral, 1.0);
+        assert_eq!(pid.hold(0.5, 0.0).proportional, 1.0);
         pid.reset();
         assert_eq!(pid.update(0.0, 0.0, 0.1, 0.0).integral, 0.0);
     }

@@ -63,7 +63,15 @@ pub struct PositionController {
     pose: Option<Pose>,
     on_ground: bool,
     saturation: [f64; 3],
+    adaptation_frozen: bool,
+    failsafe_landing: bool,
+    adaptive_pwm: f64,
 }
+
+/// The hover thrust estimate stays within these fractions of the model's
+/// hover thrust: ground effect lowers the need by up to 16 % (eq 3.4 at the
+/// floor), battery sag and payloads raise it; beyond that it is not believed.
+const HOVER_ESTIMATE_RANGE: (f64, f64) = (0.75, 1.15);
 
 /// One tick's result.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -104,15 +112,67 @@ impl PositionController {
             pose: None,
             on_ground: true,
             saturation: [0.0; 3],
+            adaptation_frozen: false,
+            failsafe_landing: false,
+            adaptive_pwm: 0.0,
         }
     }
 
-    /// Feeds a motion-capture pose (any rate); poses with tracking off are ignored.
+    /// Feeds a motion-capture pose (any rate); poses with tracking off or a
+    /// non-finite value are ignored (the failsafe's pose gate judges the rest).
     pub fn observe_pose(&mut self, pose: &Pose) {
         if pose.is_tracking_valid() && pose.position_m.iter().chain(&pose.orientation_wxyz).all(|v| v.is_finite()) {
             self.velocity.update(pose.header.timestamp_ns, pose.position_m);
             self.pose = Some(*pose);
         }
+    }
+
+    /// The newest pose used, if any.
+    pub fn pose(&self) -> Option<&Pose> {
+        self.pose.as_ref()
+    }
+
+    /// The velocity estimate, m/s, world ENU.
+    pub fn velocity(&self) -> [f64; 3] {
+        self.velocity.velocity()
+    }
+
+    /// World z of the vehicle resting on the floor, m.
+    pub fn ground_z_m(&self) -> f64 {
+        self.ground_z_m
+    }
+
+    /// Freezes (true) or releases the PID integrators and the MRAC weights:
+    /// while the pose is stale or untracked its error must not be learned.
+    pub fn set_adaptation_frozen(&mut self, frozen: bool) {
+        self.adaptation_frozen = frozen;
+    }
+
+    /// Detects touchdown on a landing even without the MRAC reset (true
+    /// during a failsafe landing: the thesis's controller would fly on the floor).
+    pub fn set_failsafe_landing(&mut self, landing: bool) {
+        self.failsafe_landing = landing;
+    }
+
+    /// The thrust that holds the vehicle now, PWM per motor: the model's
+    /// hover thrust plus what the altitude integrator and the MRAC have
+    /// learned (ground effect, battery, payload), within
+    /// [`HOVER_ESTIMATE_RANGE`] of the model's.
+    pub fn hover_estimate_pwm(&self) -> f64 {
+        let learned = self.hover_pwm + self.axes[2].integral() + self.adaptive_pwm;
+        learned.clamp(HOVER_ESTIMATE_RANGE.0 * self.hover_pwm, HOVER_ESTIMATE_RANGE.1 * self.hover_pwm)
+    }
+
+    /// The blind descent's output: level, heading `yaw_rad`, `fraction` of the
+    /// hover estimate as thrust; computed from no pose (`pose_timestamp_ns` 0).
+    pub fn blind_descent(&mut self, fraction: f64, yaw_rad: f64, header: SampleHeader) -> ControlOutput {
+        let thrust = (fraction * self.hover_estimate_pwm()).clamp(0.0, self.config.limits.thrust_max_pwm);
+        let mut telemetry = ControllerTelemetry::new(header, self.choice.telemetry_kind());
+        let weights: Vec<f32> = self.adaptive_weights().iter().map(|&w| w as f32).collect();
+        telemetry.set_adaptive_weights(&weights).expect("regressor sets fit the telemetry (validated)");
+        telemetry.adaptive_output_pwm = self.adaptive_pwm as f32;
+        let setpoint = AttitudeSetpoint { thrust_pwm: thrust as f32, ..motors_off(header, yaw_rad) };
+        ControlOutput { setpoint, telemetry }
     }
 
     /// Whether the controller holds the vehicle on the ground (motors off).
@@ -149,10 +209,15 @@ impl PositionController {
         let world_rate = [command.velocity_ff_mps[0] - velocity[0], command.velocity_ff_mps[1] - velocity[1]];
         let forward = [c * world_err[0] + s * world_err[1], c * world_rate[0] + s * world_rate[1]];
         let left = [-s * world_err[0] + c * world_err[1], -s * world_rate[0] + c * world_rate[1]];
-        let forward_terms = self.axes[0].update(forward[0], forward[1], dt, self.saturation[0]);
-        let left_terms = self.axes[1].update(left[0], left[1], dt, self.saturation[1]);
-        let altitude_terms =
-            self.axes[2].update(height_cmd - height, command.velocity_ff_mps[2] - velocity[2], dt, self.saturation[2]);
+        let errors = [forward, left, [height_cmd - height, command.velocity_ff_mps[2] - velocity[2]]];
+        let [forward_terms, left_terms, altitude_terms] = std::array::from_fn(|axis| {
+            let [error, rate] = errors[axis];
+            if self.adaptation_frozen {
+                self.axes[axis].hold(error, rate)
+            } else {
+                self.axes[axis].update(error, rate, dt, self.saturation[axis])
+            }
+        });
 
         // Bus pitch (about y, left) > 0 tips the nose down and accelerates
         // forward; bus roll > 0 tips the right side down and accelerates to
@@ -160,18 +225,20 @@ impl PositionController {
         let (pitch, roll) = self.limit_tilt(forward_terms.total(), -left_terms.total());
         let adaptive_pwm = match &mut self.mrac {
             Some(mrac) => {
-                let out = mrac.update(height, velocity[2], height_cmd, dt);
+                let out = mrac.update(height, velocity[2], height_cmd, dt, !self.adaptation_frozen);
                 telemetry.reference_model = [out.reference[0] as f32, out.reference[1] as f32];
                 out.acceleration * self.pwm_per_acceleration
             }
             None => 0.0,
         };
+        self.adaptive_pwm = adaptive_pwm;
         let limits = self.config.limits;
         let thrust_raw = self.hover_pwm + altitude_terms.total() + adaptive_pwm;
         let thrust = thrust_raw.clamp(limits.thrust_min_pwm, limits.thrust_max_pwm);
         self.saturation[2] = (thrust_raw - thrust).signum() * f64::from(u8::from(thrust_raw != thrust));
 
         fill_telemetry(&mut telemetry, [forward_terms, left_terms, altitude_terms]);
+        telemetry.pose_timestamp_ns = pose.header.timestamp_ns;
         telemetry.tracking_error_m = [world_err[0] as f32, world_err[1] as f32, (height_cmd - height) as f32];
         telemetry.adaptive_output_pwm = adaptive_pwm as f32;
         let weights: Vec<f32> = self.adaptive_weights().iter().map(|&w| w as f32).collect();
@@ -211,7 +278,7 @@ impl PositionController {
         let grounded_phase = matches!(phase, FlightPhase::Idle | FlightPhase::OnGround);
         // Without the reset this is the thesis's controller, which had no
         // touchdown logic: it flies, and adapts, straight through each landing.
-        let landed = self.config.mrac.reset_on_touchdown
+        let landed = (self.config.mrac.reset_on_touchdown || self.failsafe_landing)
             && phase == FlightPhase::Landing
             && height < touchdown.height_m
             && vertical_speed.abs() < touchdown.speed_m_s;
@@ -236,7 +303,14 @@ impl PositionController {
 
 /// A setpoint that stops the motors, holding heading `yaw` (rad).
 fn motors_off(header: SampleHeader, yaw: f64) -> AttitudeSetpoint {
-    AttitudeSetpoint { header, pose_timestamp_ns: 0, roll_rad: 0.0, pitch_rad: 0.0, yaw_rad: yaw as f32, thrust_pwm: 0.0 }
+    AttitudeSetpoint {
+        header,
+        pose_timestamp_ns: 0,
+        roll_rad: 0.0,
+        pitch_rad: 0.0,
+        yaw_rad: yaw as f32,
+        thrust_pwm: 0.0,
+    }
 }
 
 /// Yaw (rad) of a w, x, y, z quaternion, body FLU to world ENU.

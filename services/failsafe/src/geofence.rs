@@ -2,7 +2,7 @@
 //! flying faster than the limit is a soft breach (land); leaving the box
 //! grown by the hard margin is a hard breach (motors off).
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 /// Where the vehicle is with respect to its fence.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
@@ -16,7 +16,7 @@ pub enum FenceState {
 }
 
 /// A box and a speed limit, as a profile's `[vehicle.geofence]` table.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Geofence {
     /// Lowest corner, world ENU, m.

@@ -194,8 +194,8 @@ impl Supervisor {
         if action == self.decision.action && reason == self.decision.reason {
             return;
         }
-        let blind_descent = (action == Action::BlindDescent)
-            .then(|| BlindDescent::plan(self.limits.blind_descent, inputs.height_m));
+        let blind_descent =
+            (action == Action::BlindDescent).then(|| BlindDescent::plan(self.limits.blind_descent, inputs.height_m));
         let since_ns = if action == Action::None { 0 } else { inputs.now_ns };
         self.decision = Decision { action, reason, since_ns, blind_descent };
     }

@@ -72,14 +72,20 @@ fn main() -> anyhow::Result<()> {
 
     let mut timer = DeadlineTimer::at_rate_hz(args.rate_hz);
     let mut sequence = 0u64;
+    let mut vehicle_xy_m = None;
     while !runtime::shutdown::requested() {
         let tick = timer.wait();
+        poses.drain(|pose| {
+            if pose.is_tracking_valid() {
+                vehicle_xy_m = Some([pose.position_m[0], pose.position_m[1]]);
+            }
+        })?;
         heartbeat.beat(ProcessState::Running);
         let t_s = tick.index as f64 * timer.period_s();
         events.drain(|event| match event.kind() {
             Ok(FlightEventKind::LandNow) => {
-                tracing::warn!(t_s, "land now");
-                runner.land_now(t_s);
+                tracing::warn!(t_s, ?vehicle_xy_m, "land now, where the vehicle is");
+                runner.land_now(t_s, vehicle_xy_m);
             }
             Ok(FlightEventKind::EmergencyStop) => {
                 tracing::warn!(t_s, "emergency stop");

@@ -186,13 +186,18 @@ impl MissionRunner {
     }
 
     /// From `t_s` (s since the mission start) on, command the ground under
-    /// the position planned at `t_s`: [`FlightPhase::Landing`] for the
-    /// land-now duration, then [`FlightPhase::OnGround`]; segment id
-    /// [`LAND_NOW_SEGMENT_ID`]. A second call, or one after an emergency
-    /// stop, changes nothing.
-    pub fn land_now(&mut self, t_s: f64) {
+    /// the vehicle's measured horizontal position `vehicle_xy_m` (world x, y,
+    /// m; the position planned at `t_s` when no pose is known):
+    /// [`FlightPhase::Landing`] for the land-now duration, then
+    /// [`FlightPhase::OnGround`]; segment id [`LAND_NOW_SEGMENT_ID`]. A second
+    /// call, or one after an emergency stop, changes nothing.
+    pub fn land_now(&mut self, t_s: f64, vehicle_xy_m: Option<[f64; 2]>) {
         if self.land_now.is_none() && self.stopped.is_none() {
-            let setpoint = self.setpoint_at(t_s).grounded(self.ground_z_m, LAND_NOW_SEGMENT_ID, FlightPhase::Landing);
+            let mut setpoint =
+                self.setpoint_at(t_s).grounded(self.ground_z_m, LAND_NOW_SEGMENT_ID, FlightPhase::Landing);
+            if let Some([x, y]) = vehicle_xy_m {
+                setpoint.position_m[..2].copy_from_slice(&[x, y]);
+            }
             self.land_now = Some(LandNow { since_s: t_s, setpoint });
         }
     }
@@ -384,9 +389,12 @@ mod tests {
     }
 
     #[test]
-    fn land_now_descends_where_the_plan_was_then_reports_on_ground() {
+    fn land_now_descends_where_the_vehicle_is_then_reports_on_ground() {
+        let mut vehicle_elsewhere = runner("box.toml", START);
+        vehicle_elsewhere.land_now(17.0, Some([0.42, 0.61]));
+        assert_eq!(vehicle_elsewhere.setpoint_at(17.0).position_m, [0.42, 0.61, G], "under the vehicle, not the plan");
         let mut runner = runner("box.toml", START);
-        runner.land_now(17.0);
+        runner.land_now(17.0, None);
         let landing = at([0.5, 0.5, G], FRAC_PI_2, LAND_NOW_SEGMENT_ID, FlightPhase::Landing);
         assert_eq!(runner.setpoint_at(16.9).segment_id, 3, "before the event the plan holds");
         assert_eq!(runner.setpoint_at(17.0), landing);
@@ -394,7 +402,7 @@ mod tests {
         assert_eq!(runner.setpoint_at(27.0), Setpoint { phase: FlightPhase::OnGround, ..landing });
         assert!(!runner.is_finished(26.999));
         assert!(runner.is_finished(27.0));
-        runner.land_now(30.0);
+        runner.land_now(30.0, None);
         assert_eq!(
             runner.setpoint_at(30.0),
             Setpoint { phase: FlightPhase::OnGround, ..landing },
@@ -406,7 +414,7 @@ mod tests {
     #[test]
     fn land_now_duration_can_be_set() {
         let mut runner = runner("ground-effect-short.toml", START).with_land_now_duration_s(3.0);
-        runner.land_now(5.0);
+        runner.land_now(5.0, None);
         assert_eq!(runner.setpoint_at(7.9).phase, FlightPhase::Landing);
         assert_eq!(runner.setpoint_at(8.0), at([0.3, -0.2, G], 0.5, LAND_NOW_SEGMENT_ID, FlightPhase::OnGround));
     }
@@ -421,7 +429,7 @@ mod tests {
             assert_eq!(runner.setpoint_at(t_s), stopped, "t = {t_s} s");
             assert!(runner.is_finished(t_s));
         }
-        runner.land_now(40.0);
+        runner.land_now(40.0, None);
         assert_eq!(runner.command_at(40.0, SampleHeader::new(0, 1)).phase(), Ok(FlightPhase::Idle));
         assert_eq!(runner.setpoint_at(40.0), stopped, "land-now after a stop is ignored");
     }
@@ -436,7 +444,7 @@ mod tests {
     #[test]
     fn emergency_stop_overrides_land_now() {
         let mut runner = runner("ground-effect-short.toml", START);
-        runner.land_now(5.0);
+        runner.land_now(5.0, None);
         runner.command_at(6.0, SampleHeader::new(0, 0));
         runner.emergency_stop();
         assert_eq!(runner.setpoint_at(6.0), at([0.3, -0.2, G], 0.5, EMERGENCY_STOP_SEGMENT_ID, FlightPhase::Idle));

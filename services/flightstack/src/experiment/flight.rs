@@ -6,8 +6,8 @@
 use std::collections::VecDeque;
 
 use attitude_lqr::{AttitudeCommand, MotorPwm};
-use controller::{ControllerChoice, ControllerConfig, PositionController};
-use ipc_types::{FlightPhase, Pose, PositionCommand, SampleHeader};
+use controller::{ControllerChoice, ControllerConfig, ExternalInputs, SupervisedController};
+use ipc_types::{FailsafeAction, FlightPhase, Pose, PositionCommand, SampleHeader};
 use sim_plant::lockstep::{Simulation, Start};
 use sim_plant::plant_file::PlantConfig;
 use sim_plant::sensors::{MocapSample, OnboardReading};
@@ -35,6 +35,8 @@ pub struct TraceSample {
     pub thrust_pwm: f64,
     /// The waypointer's phase.
     pub phase: FlightPhase,
+    /// The failsafe supervisor's action.
+    pub failsafe: FailsafeAction,
 }
 
 /// A flown mission.
@@ -119,7 +121,7 @@ pub fn fly_observed(
     let ground_z = setup.ground_z_m();
     let mut sim = Simulation::new(setup.plant, Start::OnFloor { x: 0.0, y: 0.0, yaw: 0.0 }, setup.seed);
     let mut controller =
-        PositionController::new(setup.controller.clone(), setup.choice, &setup.plant.vehicle, ground_z);
+        SupervisedController::new(setup.controller.clone(), setup.choice, &setup.plant.vehicle, ground_z, None);
     let mut runner =
         MissionRunner::new(setup.mission.clone(), StartPose { x_m: 0.0, y_m: 0.0, yaw_rad: 0.0, ground_z_m: ground_z });
 
@@ -141,22 +143,25 @@ pub fn fly_observed(
             command = runner.command_at(t, header);
         }
         if step % controller_every == 0 {
-            let out = controller.update(&command, header);
-            let sp = out.setpoint;
+            let external = ExternalInputs { battery_v: Some(sim.plant().battery_voltage_v()), ..Default::default() };
+            let out = controller.update(Some(&command), header, &external);
+            let sp = out.control.setpoint;
             sim.set_command(AttitudeCommand {
                 euler: [sp.roll_rad, sp.pitch_rad, sp.yaw_rad],
                 thrust_pwm: sp.thrust_pwm,
             });
-            let weights = controller.adaptive_weights().to_vec();
+            let weights = controller.law().adaptive_weights().to_vec();
             samples.push(TraceSample {
                 t_s: t,
                 height_m: measured_z - ground_z,
                 true_position_m: sim.plant().state().flight.position.into(),
                 height_cmd_m: command.position_m[2] - ground_z,
-                reference_height_m: (!weights.is_empty()).then_some(f64::from(out.telemetry.reference_model[0])),
+                reference_height_m: (!weights.is_empty())
+                    .then_some(f64::from(out.control.telemetry.reference_model[0])),
                 weights,
                 thrust_pwm: f64::from(sp.thrust_pwm),
                 phase: command.phase().unwrap_or(FlightPhase::Idle),
+                failsafe: controller.decision().action,
             });
             ticks += 1;
         }

@@ -7,9 +7,10 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 use controller::{ControllerChoice, ControllerConfig};
+use failsafe::Geofence;
 use serde::Deserialize;
 use sim_plant::plant_file::PlantConfig;
-use waypointer::Mission;
+use waypointer::{Mission, MissionRunner, StartPose};
 
 /// The profile `flightstack launch` uses without one, relative to the repository.
 pub const DEFAULT_PROFILE: &str = "deploy/sim.toml";
@@ -35,6 +36,7 @@ struct VehicleFile {
     #[serde(default = "default_seed")]
     seed: u64,
     mocap: MocapFile,
+    geofence: Option<Geofence>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -89,6 +91,8 @@ pub struct VehicleProfile {
     pub mocap_server: IpAddr,
     /// The multicast group, if Motive multicasts.
     pub mocap_multicast: Option<Ipv4Addr>,
+    /// The box and speed limit the vehicle must keep to, if any.
+    pub geofence: Option<Geofence>,
 }
 
 /// A loaded launch profile.
@@ -146,6 +150,11 @@ fn resolve(v: VehicleFile, dir: &Path) -> anyhow::Result<VehicleProfile> {
     };
     let mission_file = dir.join(&v.mission);
     let mission = Mission::load(&mission_file).context("key `mission`")?;
+    if let Some(fence) = &v.geofence {
+        fence.check().map_err(|(key, reason)| anyhow::anyhow!("key `geofence.{key}`: {reason}"))?;
+        let ground_z = plant.floor_z_m + plant.vehicle.geometry.contact_offset_m;
+        mission_inside(&mission, &mission_file, fence, ground_z)?;
+    }
     Ok(VehicleProfile {
         name: v.name,
         choice,
@@ -161,7 +170,31 @@ fn resolve(v: VehicleFile, dir: &Path) -> anyhow::Result<VehicleProfile> {
         mocap_listen: v.mocap.listen,
         mocap_server: v.mocap.server,
         mocap_multicast: v.mocap.multicast,
+        geofence: v.geofence,
     })
+}
+
+/// Refuses a mission that commands a position outside `fence`, naming the
+/// mission file and the segment. The mission is placed as the simulator
+/// flies it, from the floor at the world origin (`ground_z_m`, m): in the
+/// lab, start the vehicle there.
+fn mission_inside(mission: &Mission, file: &Path, fence: &Geofence, ground_z_m: f64) -> anyhow::Result<()> {
+    let start = StartPose { x_m: 0.0, y_m: 0.0, yaw_rad: 0.0, ground_z_m };
+    for section in MissionRunner::new(mission.clone(), start).sections() {
+        let [x, y, z] = section.setpoint.position_m;
+        if !fence.contains([x, y, z]) {
+            bail!(
+                "key `geofence`: mission {} segment {} ({:?}) commands ({x:.3}, {y:.3}, {z:.3}) m, outside the fence \
+                 from {:?} to {:?} m (missions start at the world origin)",
+                file.display(),
+                section.index,
+                section.kind,
+                fence.min_m,
+                fence.max_m
+            );
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -199,6 +232,28 @@ mod tests {
         let error = format!("{:#}", Profile::load(&file).unwrap_err());
         std::fs::remove_file(&file).unwrap();
         assert!(error.contains("`radio`") && error.contains("tcp://cf"), "{error}");
+    }
+
+    #[test]
+    fn a_mission_leaving_the_fence_is_refused_naming_the_mission_and_segment() {
+        let root = crate::cli::repository_root();
+        let profile = |fence: &str| {
+            format!(
+                "[[vehicle]]\nname = \"cf1\"\ncontroller = \"pid\"\nmission = \"{}\"\nplant = \"{}\"\n\
+                 mocap = {{ listen = \"127.0.0.1:1511\" }}\n{fence}",
+                root.join("deploy/missions/box.toml").display(),
+                root.join("deploy/plants/thesis-ground-effect.toml").display()
+            )
+        };
+        let wide = "geofence = { min_m = [-2.0, -2.0, -0.1], max_m = [2.0, 2.0, 2.0], hard_margin_m = 0.3, max_speed_m_s = 1.5 }\n";
+        let loaded = Profile::load(&write("fence-wide", &profile(wide))).unwrap();
+        assert!(loaded.vehicles[0].geofence.is_some());
+        let narrow = wide.replace("max_m = [2.0, 2.0, 2.0]", "max_m = [0.2, 2.0, 2.0]");
+        let error = format!("{:#}", Profile::load(&write("fence-narrow", &profile(&narrow))).unwrap_err());
+        assert!(error.contains("box.toml") && error.contains("segment") && error.contains("outside the fence"), "{error}");
+        let empty = wide.replace("max_m = [2.0, 2.0, 2.0]", "max_m = [-3.0, 2.0, 2.0]");
+        let error = format!("{:#}", Profile::load(&write("fence-empty", &profile(&empty))).unwrap_err());
+        assert!(error.contains("geofence.max_m"), "{error}");
     }
 
     #[test]

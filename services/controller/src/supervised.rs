@@ -1,0 +1,350 @@
+//! The position controller under the failsafe supervisor: what both the
+//! controller process and the lockstep harness run. Every pose passes the
+//! pose gate; every tick the supervisor decides from the pose and command
+//! ages (measured on the samples' own timestamps), the operator's requests,
+//! the fence and the process inputs, and the action decides what is flown:
+//! the mission, a hold or a landing where the vehicle is, the blind descent,
+//! or motors off.
+
+use failsafe::{Action, Decision, FenceState, Geofence, Inputs, OperatorRequest, Supervisor};
+use ipc_types::{FailsafeState, FlightPhase, Pose, PositionCommand, SampleHeader};
+use sim_plant::vehicle::VehicleParams;
+
+use crate::config::ControllerConfig;
+use crate::pose_gate::{PoseGate, PoseVerdict};
+use crate::position::{ControlOutput, ControllerChoice, PositionController};
+
+/// A failsafe landing aims this far into the floor (m), as the missions'
+/// landings do, so touchdown is detected on a vehicle resting on it.
+const LAND_BELOW_FLOOR_M: f64 = 0.001;
+
+/// What the supervisor hears from outside the controller in one tick.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ExternalInputs {
+    /// Age of the oldest newest heartbeat of the flight-critical processes, ns; `None` if none is watched.
+    pub heartbeat_age_ns: Option<u64>,
+    /// Whether the radio reports its link lost.
+    pub link_lost: bool,
+    /// Newest battery voltage, V.
+    pub battery_v: Option<f64>,
+    /// An operator request that arrived since the last tick.
+    pub operator: Option<OperatorRequest>,
+}
+
+/// One supervised tick's result.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SupervisedOutput {
+    /// The setpoint and controller telemetry.
+    pub control: ControlOutput,
+    /// The supervisor's state, for the `failsafe` stream.
+    pub failsafe: FailsafeState,
+}
+
+/// Where a hold or a landing goes: captured when its action began.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Target {
+    since_ns: u64,
+    position_m: [f64; 3],
+    yaw_rad: f64,
+}
+
+/// The supervised position controller.
+#[derive(Debug, Clone)]
+pub struct SupervisedController {
+    law: PositionController,
+    supervisor: Supervisor,
+    gate: PoseGate,
+    geofence: Option<Geofence>,
+    newest_usable_pose_ns: Option<u64>,
+    newest_pose_unusable: bool,
+    target: Option<Target>,
+}
+
+impl SupervisedController {
+    /// The controller of `choice` with `config` for `vehicle` resting at world
+    /// height `ground_z_m` (m), inside `geofence` if one is given.
+    pub fn new(
+        config: ControllerConfig,
+        choice: ControllerChoice,
+        vehicle: &VehicleParams,
+        ground_z_m: f64,
+        geofence: Option<Geofence>,
+    ) -> Self {
+        Self {
+            supervisor: Supervisor::new(config.failsafe),
+            gate: PoseGate::new(config.pose_gate),
+            law: PositionController::new(config, choice, vehicle, ground_z_m),
+            geofence,
+            newest_usable_pose_ns: None,
+            newest_pose_unusable: false,
+            target: None,
+        }
+    }
+
+    /// Feeds a motion-capture pose through the pose gate; only usable poses reach the law.
+    pub fn observe_pose(&mut self, pose: &Pose) -> PoseVerdict {
+        let verdict = self.gate.judge(pose);
+        match verdict {
+            PoseVerdict::Usable => {
+                self.law.observe_pose(pose);
+                self.newest_usable_pose_ns = Some(pose.header.timestamp_ns);
+                self.newest_pose_unusable = false;
+            }
+            PoseVerdict::Untracked | PoseVerdict::Jump => self.newest_pose_unusable = true,
+            PoseVerdict::Old => {}
+        }
+        verdict
+    }
+
+    /// The law itself (weights, ground state).
+    pub fn law(&self) -> &PositionController {
+        &self.law
+    }
+
+    /// The supervisor's current decision.
+    pub fn decision(&self) -> Decision {
+        self.supervisor.decision()
+    }
+
+    /// One control tick at `header.timestamp_ns` with the newest mission
+    /// `command` (`None` before the first) and the outside inputs.
+    pub fn update(
+        &mut self,
+        command: Option<&PositionCommand>,
+        header: SampleHeader,
+        external: &ExternalInputs,
+    ) -> SupervisedOutput {
+        let now = header.timestamp_ns;
+        let limits = *self.supervisor.limits();
+        let pose_age = self.newest_usable_pose_ns.map(|t| now.saturating_sub(t));
+        let command_age = command.map(|c| now.saturating_sub(c.header.timestamp_ns));
+        let position = self.law.pose().map(|p| p.position_m);
+        let ground_z = self.law.ground_z_m();
+        let fence = match (self.geofence, position) {
+            (Some(fence), Some(p)) => fence.state(p, self.law.velocity()),
+            _ => FenceState::Inside,
+        };
+        let decision = self.supervisor.update(&Inputs {
+            now_ns: now,
+            airborne: !self.law.is_on_ground(),
+            height_m: position.map_or(0.0, |p| p[2] - ground_z),
+            pose_age_ns: pose_age,
+            command_age_ns: command_age,
+            heartbeat_age_ns: external.heartbeat_age_ns,
+            link_lost: external.link_lost,
+            battery_v: external.battery_v,
+            fence,
+            operator: external.operator,
+        });
+        let frozen = self.newest_pose_unusable || pose_age.is_none_or(|a| a as f64 * 1e-9 > limits.pose_freeze_after_s);
+        self.law.set_adaptation_frozen(frozen);
+        let mission = command.copied().unwrap_or_default();
+        let target = self.target_for(&decision, &mission);
+        let control = match decision.action {
+            Action::None => {
+                // Never take off without a usable pose.
+                let pose_usable = pose_age.is_some_and(|a| a as f64 * 1e-9 <= limits.pose_timeout_s);
+                let grounded = self.law.is_on_ground() && !pose_usable;
+                let flown = if grounded { with_phase(mission, FlightPhase::Idle) } else { mission };
+                self.law.update(&flown, header)
+            }
+            Action::Hold => self.law.update(&hold_command(&target, header), header),
+            Action::Land => {
+                self.law.set_failsafe_landing(true);
+                let descended = (now.saturating_sub(target.since_ns)) as f64 * 1e-9 * limits.land_speed_m_s;
+                let z = (target.position_m[2] - descended).max(ground_z - LAND_BELOW_FLOOR_M);
+                let [x, y, _] = target.position_m;
+                let landing =
+                    PositionCommand::new(header, [x, y, z], target.yaw_rad, [0.0; 3], 0, FlightPhase::Landing);
+                self.law.update(&landing, header)
+            }
+            Action::BlindDescent => {
+                let fraction = decision.blind_thrust_fraction(now).expect("a blind descent has its plan");
+                self.law.blind_descent(fraction, target.yaw_rad, header)
+            }
+            Action::MotorsOff | Action::EmergencyStop => {
+                self.law.update(&with_phase(hold_command(&target, header), FlightPhase::Idle), header)
+            }
+        };
+        let age_s = |age: Option<u64>| age.map_or(-1.0, |a| (a as f64 * 1e-9) as f32);
+        let failsafe = FailsafeState {
+            header,
+            since_ns: decision.since_ns,
+            rejected_poses: self.gate.rejected(),
+            pose_age_s: age_s(pose_age),
+            command_age_s: age_s(command_age),
+            action: decision.action.as_u8(),
+            reason: decision.reason.as_u8(),
+            adaptation_frozen: u8::from(frozen),
+        };
+        SupervisedOutput { control, failsafe }
+    }
+
+    /// The hold or landing target of `decision`: where the vehicle was when
+    /// its action began, with the mission's heading then.
+    fn target_for(&mut self, decision: &Decision, mission: &PositionCommand) -> Target {
+        match self.target {
+            Some(target) if target.since_ns == decision.since_ns => target,
+            _ => {
+                let position_m = self.law.pose().map_or(mission.position_m, |p| p.position_m);
+                let target = Target { since_ns: decision.since_ns, position_m, yaw_rad: mission.yaw_rad };
+                self.target = Some(target);
+                target
+            }
+        }
+    }
+}
+
+/// Hold `target`'s position and heading.
+fn hold_command(target: &Target, header: SampleHeader) -> PositionCommand {
+    PositionCommand::new(header, target.position_m, target.yaw_rad, [0.0; 3], 0, FlightPhase::Holding)
+}
+
+/// `command` with another phase.
+fn with_phase(command: PositionCommand, phase: FlightPhase) -> PositionCommand {
+    PositionCommand { phase: phase.as_u8(), ..command }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sim_plant::contact::ContactState;
+    use sim_plant::lockstep::{Simulation, Start};
+    use sim_plant::plant_file::PlantConfig;
+    use sim_plant::sensors::MocapSample;
+
+    /// What becomes of a motion-capture frame during the fault.
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    enum Fate {
+        /// Delivered as measured.
+        Deliver,
+        /// Never delivered (motion capture frozen or dead).
+        Drop,
+        /// Delivered 1 m higher than measured.
+        JumpUp,
+    }
+
+    /// What the plant really did from the fault on.
+    #[derive(Debug)]
+    struct Flown {
+        /// Highest true height above the floor, m.
+        highest_m: f64,
+        /// From the fault to resting on the floor with motors off, s.
+        safe_after_s: Option<f64>,
+        /// Downward speed just before the first touchdown, m/s.
+        touchdown_speed_m_s: f64,
+        /// The supervisor's actions, in order.
+        actions: Vec<Action>,
+        /// Whether a weight moved while the adaptation was frozen.
+        weights_changed_while_frozen: bool,
+    }
+
+    fn pose_of(frame: &MocapSample, sequence: u64) -> Pose {
+        let q = frame.attitude.quaternion();
+        let header = SampleHeader::new((frame.capture_time_s * 1e9).round() as u64, sequence);
+        Pose::new(header, frame.position.into(), [q.w, q.i, q.j, q.k], 1, true, 0.005)
+    }
+
+    /// Hovers at `height_m` (take-off at 1 s) with MRAC-RBF in lockstep; from
+    /// `fault_s` to `fault_s + fault_for_s` every frame meets `fate`.
+    fn hover_with_fault(height_m: f64, fault_s: f64, fault_for_s: f64, fate: Fate) -> Flown {
+        let plant = PlantConfig::thesis_default();
+        let ground = plant.floor_z_m + plant.vehicle.geometry.contact_offset_m;
+        let config = ControllerConfig::thesis();
+        let mut controller = SupervisedController::new(config, ControllerChoice::MracRbf, &plant.vehicle, ground, None);
+        let mut sim = Simulation::new(&plant, Start::OnFloor { x: 0.0, y: 0.0, yaw: 0.0 }, 7);
+        let mut flown = Flown {
+            highest_m: f64::MIN,
+            safe_after_s: None,
+            touchdown_speed_m_s: 0.0,
+            actions: Vec::new(),
+            weights_changed_while_frozen: false,
+        };
+        let (mut frozen_weights, mut touched, mut vz_before, mut sequence) = (None::<Vec<f64>>, false, 0.0, 0);
+        for step in 0..((fault_s + 7.0) * 1000.0) as u64 {
+            let t = sim.time_s();
+            if step % 5 == 0 {
+                let header = SampleHeader::new(sim.time_ns(), step);
+                let (phase, z) =
+                    if t < 1.0 { (FlightPhase::Idle, ground) } else { (FlightPhase::TakingOff, ground + height_m) };
+                let command = PositionCommand::new(header, [0.0, 0.0, z], 0.0, [0.0; 3], 1, phase);
+                let out = controller.update(Some(&command), header, &ExternalInputs::default());
+                let sp = out.control.setpoint;
+                sim.set_command(attitude_lqr::AttitudeCommand {
+                    euler: [sp.roll_rad, sp.pitch_rad, sp.yaw_rad],
+                    thrust_pwm: sp.thrust_pwm,
+                });
+                let action = controller.decision().action;
+                if t >= fault_s && flown.actions.last() != Some(&action) {
+                    flown.actions.push(action);
+                }
+                let weights = controller.law().adaptive_weights().to_vec();
+                if out.failsafe.adaptation_frozen == 1 && t >= fault_s {
+                    let reference = frozen_weights.get_or_insert_with(|| weights.clone());
+                    flown.weights_changed_while_frozen |= *reference != weights;
+                } else {
+                    frozen_weights = None;
+                }
+            }
+            if let Some(frame) = sim.step() {
+                let faulty = (fault_s..fault_s + fault_for_s).contains(&frame.capture_time_s);
+                let mut pose = pose_of(&frame, sequence);
+                sequence += 1;
+                match if faulty { fate } else { Fate::Deliver } {
+                    Fate::Deliver => {}
+                    Fate::Drop => continue,
+                    Fate::JumpUp => pose.position_m[2] += 1.0,
+                }
+                controller.observe_pose(&pose);
+            }
+            let state = sim.plant().state();
+            if t >= fault_s {
+                flown.highest_m = flown.highest_m.max(state.flight.position.z - ground);
+                let resting = state.contact == ContactState::Resting;
+                if resting && !touched {
+                    touched = true;
+                    flown.touchdown_speed_m_s = -vz_before;
+                }
+                if resting && flown.safe_after_s.is_none() && sim.motor_command() == [0; 4] {
+                    flown.safe_after_s = Some(t - fault_s);
+                }
+                vz_before = state.flight.velocity.z;
+            }
+        }
+        flown
+    }
+
+    fn assert_safe(name: &str, height_m: f64, flown: &Flown) {
+        println!("{name}: {flown:?}");
+        assert!(flown.highest_m <= height_m + 0.05, "{name}: rose to {:.3} m", flown.highest_m);
+        let safe = flown.safe_after_s.unwrap_or_else(|| panic!("{name}: never safe on the floor: {flown:?}"));
+        assert!(safe <= 5.0, "{name}: safe only after {safe:.2} s");
+        assert!(flown.touchdown_speed_m_s < 0.5, "{name}: touched down at {:.2} m/s", flown.touchdown_speed_m_s);
+        assert!(!flown.weights_changed_while_frozen, "{name}: weights moved while frozen");
+    }
+
+    #[test]
+    fn frozen_motion_capture_lands_blind_from_half_a_metre_and_from_3_cm() {
+        for height in [0.5, 0.03] {
+            let flown = hover_with_fault(height, 9.0, 3.0, Fate::Drop);
+            assert_safe(&format!("frozen 3 s at {height} m"), height, &flown);
+            assert_eq!(flown.actions[..2], [Action::None, Action::BlindDescent], "{flown:?}");
+        }
+    }
+
+    #[test]
+    fn a_one_metre_jump_is_rejected_and_lands_blind_never_climbs() {
+        for height in [0.5, 0.03] {
+            let flown = hover_with_fault(height, 9.0, 2.0, Fate::JumpUp);
+            assert_safe(&format!("jump at {height} m"), height, &flown);
+            assert!(flown.actions.contains(&Action::BlindDescent), "{flown:?}");
+        }
+    }
+
+    #[test]
+    fn a_short_dropout_ends_in_a_landing_where_the_vehicle_is() {
+        let flown = hover_with_fault(0.5, 9.0, 0.3, Fate::Drop);
+        assert_safe("0.3 s dropout at 0.5 m", 0.5, &flown);
+        assert_eq!(flown.actions, [Action::None, Action::BlindDescent, Action::Land], "{flown:?}");
+    }
+}
