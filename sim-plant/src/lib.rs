@@ -16,6 +16,7 @@ pub mod linearize;
 pub mod lockstep;
 pub mod mocap_fault;
 pub mod natnet_encode;
+pub mod onboard_land;
 pub mod plant;
 pub mod plant_file;
 pub mod rigid_body;

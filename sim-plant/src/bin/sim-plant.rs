@@ -4,7 +4,10 @@
 //! attitude setpoints from `<vehicle>/setpoint`, `<vehicle>/vehicle-telemetry`
 //! out, motion capture served as NatNet frames over UDP, like Motive (with
 //! any `--mocap-fault` injected into them), and the true state on
-//! `<vehicle>/truth` (simulation only) for tests.
+//! `<vehicle>/truth` (simulation only) for tests. When the setpoints stop
+//! for 100 ms in flight the vehicle lands itself, as the Crazyflie's
+//! high-level commander would (`onboard_land`; `--no-onboard-land` leaves it
+//! to the commander watchdog).
 
 use std::net::{SocketAddr, UdpSocket};
 use std::path::PathBuf;
@@ -21,6 +24,7 @@ use sim_plant::commander_watchdog::CommanderWatchdog;
 use sim_plant::lockstep::{steps_per_sample, Simulation, Start};
 use sim_plant::mocap_fault::MocapFaultArgs;
 use sim_plant::natnet_encode::NatNetEncoder;
+use sim_plant::onboard_land::{OnboardLand, ENGAGE_AFTER_NS};
 use sim_plant::plant_file::PlantConfig;
 use sim_plant::truth::{truth, DEFAULT_TRUTH_HZ};
 
@@ -50,6 +54,11 @@ struct Args {
     truth_hz: u32,
     #[command(flatten)]
     mocap_fault: MocapFaultArgs,
+    /// When the setpoints stop in flight, leave the vehicle to the firmware's
+    /// commander watchdog (level after 500 ms, motors off after 2 s) instead
+    /// of landing it onboard after 100 ms.
+    #[arg(long)]
+    no_onboard_land: bool,
     /// Seed of the sensor noise.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -103,6 +112,7 @@ fn main() -> anyhow::Result<()> {
     let mut command = AttitudeCommand { euler: [0.0; 3], thrust_pwm: 0.0 };
     let mut last_setpoint_ns: Option<u64> = None;
     let mut watchdog = CommanderWatchdog::default();
+    let mut lander = OnboardLand::new(plant.vehicle.hover_pwm(), plant.floor_z_m);
     while !runtime::shutdown::requested() {
         let tick = timer.wait();
         heartbeat.beat(ProcessState::Running);
@@ -110,14 +120,26 @@ fn main() -> anyhow::Result<()> {
         if let Some(sp) = setpoints.latest()? {
             command = AttitudeCommand { euler: [sp.roll_rad, sp.pitch_rad, sp.yaw_rad], thrust_pwm: sp.thrust_pwm };
             last_setpoint_ns = Some(now_ns);
+            lander.disengage();
         }
         if let Some(since) = last_setpoint_ns {
-            sim.set_command(watchdog.apply(command, now_ns - since));
+            let age_ns = now_ns - since;
+            let flying = command.thrust_pwm > 0.0;
+            if !args.no_onboard_land && flying && age_ns > ENGAGE_AFTER_NS && !lander.engaged() {
+                lander.engage(sim.time_s());
+                tracing::warn!(age_ms = age_ns / 1_000_000, "setpoints stopped in flight: landing onboard");
+            }
+            let flown = if lander.engaged() { lander.command(sim.time_s()) } else { watchdog.apply(command, age_ns) };
+            sim.set_command(flown);
         }
         // Simulated time is the time since the start (tick n ends step n): the
         // steps of deadlines the loop missed are caught up here.
         while steps < tick.index {
-            if let Some(datagram) = sim.step().and_then(|frame| natnet.datagram(&frame, monotonic_now_ns())) {
+            let frame = sim.step();
+            if let Some(frame) = &frame {
+                lander.observe(frame);
+            }
+            if let Some(datagram) = frame.and_then(|frame| natnet.datagram(&frame, monotonic_now_ns())) {
                 if let Err(e) = socket.send_to(&datagram, args.natnet_target) {
                     tracing::warn!("NatNet frame not sent: {e}");
                 }
