@@ -1,20 +1,26 @@
 //! `flightstack launch`: every process of a profile as its own OS process
-//! on the iceoryx2 bus, watched until Ctrl-C or the duration, then stopped
-//! and summarized.
+//! on the iceoryx2 bus, watched until Ctrl-C or the duration (their streams,
+//! their heartbeats, their exits: only the link process's end stops the
+//! flight early), then stopped and summarized.
 
+mod criticality;
+mod liveness;
 mod monitor;
 mod processes;
 pub mod profile;
 mod summary;
 
+use std::collections::HashMap;
 use std::path::PathBuf;
 use std::process::ExitStatus;
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
-use ipc_types::node_with_prefix;
+use ipc_types::{cleanup_dead_nodes, monotonic_now_ns, node_with_prefix, BusNode};
 use runtime::DeadlineTimer;
 
+use criticality::Criticality;
+use liveness::Liveness;
 use monitor::VehicleMonitor;
 use processes::{binary_dir, Launched, STOP_GRACE};
 use profile::{Profile, VehicleProfile};
@@ -128,6 +134,9 @@ pub fn run(options: &LaunchOptions) -> anyhow::Result<bool> {
     let dir = binary_dir(&needed)?;
     runtime::shutdown::install();
     let node = node_with_prefix("launch", None)?;
+    // What processes killed earlier on this prefix left behind (iceoryx2's
+    // default config also does this when a node is created).
+    report_dead_nodes(&node, "from an earlier run");
     let mut monitors = profile
         .vehicles
         .iter()
@@ -135,15 +144,25 @@ pub fn run(options: &LaunchOptions) -> anyhow::Result<bool> {
         .collect::<Result<Vec<_>, _>>()?;
 
     let mut launched = Vec::new();
+    // Whose heartbeat is whose: (vehicle, process name) to the process's label.
+    let mut heartbeat_labels = HashMap::new();
     if let Some(out) = &options.record {
         let mut args = vec!["--out".to_owned(), out.display().to_string()];
         args.extend(profile.vehicles.iter().flat_map(|v| ["--vehicle".to_owned(), v.name.clone()]));
         launched.push(Launched::start(&dir, "recorder", "recorder".into(), &args)?);
+        for v in &profile.vehicles {
+            heartbeat_labels.insert((v.name.clone(), "recorder".to_owned()), "recorder".to_owned());
+        }
     }
     for vehicle in &profile.vehicles {
         for (binary, args) in vehicle_processes(vehicle) {
-            launched.push(Launched::start(&dir, binary, format!("{}/{binary}", vehicle.name), &args)?);
+            let label = format!("{}/{binary}", vehicle.name);
+            heartbeat_labels.insert((vehicle.name.clone(), binary.to_owned()), label.clone());
+            launched.push(Launched::start(&dir, binary, label, &args)?);
         }
+    }
+    for p in &launched {
+        eprintln!("[launch] started {} (pid {})", p.label, p.pid());
     }
     eprintln!(
         "launched {} processes from {}{}",
@@ -153,22 +172,40 @@ pub fn run(options: &LaunchOptions) -> anyhow::Result<bool> {
     );
 
     let started = Instant::now();
+    let start_ns = monotonic_now_ns();
+    let since_start_s = |ns: u64| ns.saturating_sub(start_ns) as f64 * 1e-9;
     let mut timer = DeadlineTimer::at_rate_hz(MONITOR_HZ);
-    let mut early_exit = None;
+    let mut liveness = Liveness::new(start_ns);
+    let mut ended_early: Vec<Option<f64>> = vec![None; launched.len()];
+    let mut setpoints_announced = vec![false; monitors.len()];
+    let mut stopped_by = None;
     while !runtime::shutdown::requested() && options.duration_s.is_none_or(|d| started.elapsed().as_secs_f64() < d) {
         let tick = timer.wait();
-        for monitor in &mut monitors {
+        for (monitor, announced) in monitors.iter_mut().zip(&mut setpoints_announced) {
             monitor.poll()?;
+            if let (false, Some(ns)) = (*announced, monitor.first_setpoint_ns) {
+                *announced = true;
+                eprintln!("[launch] {}: setpoints flowing {:.2} s after the start", monitor.name, since_start_s(ns));
+            }
         }
         if tick.index.is_multiple_of(50) {
-            if let Some(p) = launched.iter_mut().find_map(|p| p.poll().map(|_| p.label.clone())) {
-                early_exit = Some(p);
+            stopped_by = check_exits(&mut launched, &mut ended_early, &mut liveness, &node, since_start_s);
+            if stopped_by.is_some() {
                 break;
             }
         }
-    }
-    if let Some(label) = &early_exit {
-        eprintln!("{label} ended early; stopping the others");
+        for monitor in &monitors {
+            for (process, &stamp_ns) in &monitor.heartbeats {
+                if let Some(label) = heartbeat_labels.get(&(monitor.name.clone(), process.clone())) {
+                    if let Some(resumed) = liveness.beat(label, stamp_ns) {
+                        eprintln!("[launch] {resumed}");
+                    }
+                }
+            }
+        }
+        for hung in liveness.check(monotonic_now_ns()) {
+            eprintln!("[launch] {hung}");
+        }
     }
     let duration_s = started.elapsed().as_secs_f64();
     let statuses = stop_all(&mut launched);
@@ -179,10 +216,14 @@ pub fn run(options: &LaunchOptions) -> anyhow::Result<bool> {
     let processes: Vec<ProcessSummary> = launched
         .iter()
         .zip(&statuses)
-        .map(|(p, status)| ProcessSummary {
+        .zip(&ended_early)
+        .map(|((p, status), &ended_early_at_s)| ProcessSummary {
             name: p.label.clone(),
             exit: status.to_string(),
-            ok: status.success() && early_exit.as_deref() != Some(p.label.as_str()),
+            ok: status.success() && ended_early_at_s.is_none(),
+            criticality: Criticality::of(&p.binary),
+            ended_early_at_s,
+            hangs: liveness.episodes(&p.label),
         })
         .collect();
     let summary = Summary {
@@ -192,10 +233,11 @@ pub fn run(options: &LaunchOptions) -> anyhow::Result<bool> {
         vehicles: monitors
             .iter()
             .zip(&profile.vehicles)
-            .map(|(m, v)| (v.name.clone(), summary::vehicle_summary(m, v)))
+            .map(|(m, v)| (v.name.clone(), summary::vehicle_summary(m, v, start_ns)))
             .collect(),
         recording: options.record.as_ref().map(|p| p.display().to_string()),
         processes,
+        stopped_by,
     };
     summary::print(&summary);
     if let Some(file) = &options.json {
@@ -203,6 +245,49 @@ pub fn run(options: &LaunchOptions) -> anyhow::Result<bool> {
             .with_context(|| format!("write {}", file.display()))?;
     }
     Ok(summary.processes.iter().all(|p| p.ok))
+}
+
+/// Books the processes that ended since the last call (`ended_early[i]`:
+/// when, s after the start, from `since_start_s` of the bus clock), reports
+/// each with what it means for the flight, and removes their nodes from the
+/// bus if they died without leaving it. Returns the label of an ended link
+/// process: the flight must stop.
+fn check_exits(
+    launched: &mut [Launched],
+    ended_early: &mut [Option<f64>],
+    liveness: &mut Liveness,
+    node: &BusNode,
+    since_start_s: impl Fn(u64) -> f64,
+) -> Option<String> {
+    let mut stop = None;
+    let mut any = false;
+    for (p, ended) in launched.iter_mut().zip(ended_early.iter_mut()).filter(|(_, e)| e.is_none()) {
+        let Some(status) = p.poll() else { continue };
+        let at_s = since_start_s(monotonic_now_ns());
+        *ended = Some(at_s);
+        any = true;
+        liveness.ended(&p.label);
+        let criticality = Criticality::of(&p.binary);
+        eprintln!("[launch] {} ended at {at_s:.2} s ({status}); {}", p.label, criticality.consequence());
+        if criticality.stops_flight() {
+            stop.get_or_insert_with(|| p.label.clone());
+        }
+    }
+    if any {
+        report_dead_nodes(node, "of the ended process");
+    }
+    stop
+}
+
+/// Removes the dead nodes on `node`'s bus and says how many there were (`whose`: whose they were).
+fn report_dead_nodes(node: &BusNode, whose: &str) {
+    let cleanup = cleanup_dead_nodes(node);
+    if cleanup.cleaned > 0 || cleanup.failed > 0 {
+        eprintln!(
+            "[launch] removed {} dead iceoryx2 node(s) {whose} ({} could not be removed)",
+            cleanup.cleaned, cleanup.failed
+        );
+    }
 }
 
 /// Stops the flight processes, then the recorder (so it records to the

@@ -1,7 +1,7 @@
 //! What `flightstack launch` watches on the bus while the processes fly: the
-//! statistics of every stream of a vehicle, and the flight trace (height,
-//! command, reference, weights at the controller's rate) that the
-//! experiment's scoring reads.
+//! statistics of every stream of a vehicle, the newest heartbeat of each of
+//! its processes, and the flight trace (height, command, reference, weights
+//! at the controller's rate) that the experiment's scoring reads.
 
 use std::collections::BTreeMap;
 
@@ -16,8 +16,12 @@ pub struct VehicleMonitor {
     /// The vehicle's name.
     pub name: String,
     subscribers: Vec<AnySubscriber>,
-    /// Statistics per stream.
+    /// Statistics per stream (not the heartbeat stream: its publishers are many processes).
     pub stats: BTreeMap<&'static str, StreamStats>,
+    /// Timestamp of the newest heartbeat by process name (`mocap`, `recorder`, ...), ns.
+    pub heartbeats: BTreeMap<String, u64>,
+    /// Bus time of the first attitude setpoint, ns.
+    pub first_setpoint_ns: Option<u64>,
     /// The flight trace, from the mission start on (s since then).
     pub trace: Vec<TraceSample>,
     /// Largest motion-capture latency seen, s.
@@ -41,6 +45,8 @@ impl VehicleMonitor {
             name: vehicle.to_owned(),
             subscribers,
             stats: BTreeMap::new(),
+            heartbeats: BTreeMap::new(),
+            first_setpoint_ns: None,
             trace: Vec::new(),
             max_pose_latency_s: 0.0,
             deadline_misses: 0,
@@ -69,6 +75,11 @@ impl VehicleMonitor {
     }
 
     fn observe(&mut self, sample: AnySample) {
+        if let AnySample::Heartbeat(beat) = sample {
+            let newest = self.heartbeats.entry(beat.process_name().to_owned()).or_default();
+            *newest = (*newest).max(beat.header.timestamp_ns);
+            return;
+        }
         self.stats.entry(sample.stream().suffix()).or_default().observe(&sample.header());
         match sample {
             AnySample::Pose(pose) => {
@@ -81,7 +92,10 @@ impl VehicleMonitor {
                 self.mission_start_ns.get_or_insert(command.header.timestamp_ns);
                 self.command = Some(command);
             }
-            AnySample::AttitudeSetpoint(setpoint) => self.thrust_pwm = f64::from(setpoint.thrust_pwm),
+            AnySample::AttitudeSetpoint(setpoint) => {
+                self.first_setpoint_ns.get_or_insert(setpoint.header.timestamp_ns);
+                self.thrust_pwm = f64::from(setpoint.thrust_pwm);
+            }
             AnySample::ControllerTelemetry(telemetry) => {
                 self.deadline_misses = telemetry.deadline_misses;
                 let (Some(start), Some(pose), Some(command)) = (self.mission_start_ns, self.pose, self.command) else {

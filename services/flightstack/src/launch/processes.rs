@@ -59,6 +59,8 @@ fn cargo_profile(dir_name: &str) -> &str {
 pub struct Launched {
     /// Label of its log lines, e.g. `cf1/controller`.
     pub label: String,
+    /// Its binary's name, e.g. `controller`.
+    pub binary: String,
     child: Child,
     status: Option<ExitStatus>,
 }
@@ -80,7 +82,12 @@ impl Launched {
         let mut child = command.spawn().with_context(|| format!("start {}", dir.join(binary).display()))?;
         forward(child.stdout.take(), label.clone());
         forward(child.stderr.take(), label.clone());
-        Ok(Self { label, child, status: None })
+        Ok(Self { label, binary: binary.to_owned(), child, status: None })
+    }
+
+    /// Its process id.
+    pub fn pid(&self) -> u32 {
+        self.child.id()
     }
 
     /// The exit status if the process has ended.

@@ -1,11 +1,14 @@
 //! The launch summary: per stream the count, rate and largest gap, per
 //! vehicle the tracking indices of the flight beside the lockstep
-//! experiment's for the same mission, controller and span; printed and as JSON.
+//! experiment's for the same mission, controller and span, per process how
+//! it ended and when it hung; printed and as JSON.
 
 use std::collections::BTreeMap;
 
 use serde::Serialize;
 
+use super::criticality::Criticality;
+use super::liveness::HangEpisode;
 use super::monitor::VehicleMonitor;
 use super::profile::VehicleProfile;
 use crate::experiment::{fly, score, ControllerResult, FlightSetup, FlightTrace};
@@ -34,6 +37,8 @@ pub struct VehicleSummary {
     pub deadline_misses: u64,
     /// Largest motion-capture latency, ms.
     pub max_pose_latency_ms: f64,
+    /// When the first attitude setpoint was sent, s after the processes were started.
+    pub first_setpoint_s: Option<f64>,
     /// The thesis's indices of this multi-process flight.
     pub tracking: ControllerResult,
     /// The same indices of the lockstep experiment over the same span.
@@ -47,8 +52,14 @@ pub struct ProcessSummary {
     pub name: String,
     /// Its exit status.
     pub exit: String,
-    /// Whether it exited with 0.
+    /// Whether it ran to the end and exited with 0.
     pub ok: bool,
+    /// What its end means for the flight.
+    pub criticality: Criticality,
+    /// When it ended on its own (crashed, killed, failed), s after the start; `None` if it ran to the end.
+    pub ended_early_at_s: Option<f64>,
+    /// The times its heartbeat stopped (hung, e.g. SIGSTOP).
+    pub hangs: Vec<HangEpisode>,
 }
 
 /// Everything `launch --json` writes.
@@ -60,6 +71,9 @@ pub struct Summary {
     pub duration_s: f64,
     /// How each process ended.
     pub processes: Vec<ProcessSummary>,
+    /// The link process whose end stopped the flight early; `None` if the flight ran to its end
+    /// (or Ctrl-C), even when other processes failed.
+    pub stopped_by: Option<String>,
     /// Stream figures by `<vehicle>/<stream>`.
     pub streams: BTreeMap<String, StreamSummary>,
     /// Flights by vehicle.
@@ -68,8 +82,8 @@ pub struct Summary {
     pub recording: Option<String>,
 }
 
-/// The summary of `monitor`'s vehicle flown as `vehicle`.
-pub fn vehicle_summary(monitor: &VehicleMonitor, vehicle: &VehicleProfile) -> VehicleSummary {
+/// The summary of `monitor`'s vehicle flown as `vehicle`, whose processes started at `start_ns` (ns).
+pub fn vehicle_summary(monitor: &VehicleMonitor, vehicle: &VehicleProfile, start_ns: u64) -> VehicleSummary {
     let flown_s = monitor.trace.last().map_or(0.0, |s| s.t_s);
     let dt_s = vehicle.controller.period_s();
     let multi_process = FlightTrace { samples: monitor.trace.clone(), dt_s };
@@ -87,6 +101,7 @@ pub fn vehicle_summary(monitor: &VehicleMonitor, vehicle: &VehicleProfile) -> Ve
         flown_s,
         deadline_misses: monitor.deadline_misses,
         max_pose_latency_ms: monitor.max_pose_latency_s * 1e3,
+        first_setpoint_s: monitor.first_setpoint_ns.map(|ns| ns.saturating_sub(start_ns) as f64 * 1e-9),
         tracking: score(&multi_process, &vehicle.mission, &vehicle.controller),
         lockstep: score(&lockstep, &vehicle.mission, &vehicle.controller),
     }
@@ -140,7 +155,24 @@ pub fn print(summary: &Summary) {
             }
         }
     }
+    for p in &summary.processes {
+        for hang in &p.hangs {
+            let lasted = hang.duration_s.map_or("until the end".to_owned(), |d| format!("for {d:.2} s"));
+            println!("process {} hung at {:.2} s, silent {lasted}", p.name, hang.detected_at_s);
+        }
+    }
     for p in summary.processes.iter().filter(|p| !p.ok) {
-        println!("process {} failed: {}", p.name, p.exit);
+        match p.ended_early_at_s {
+            Some(at_s) => {
+                println!("process {} failed at {at_s:.2} s: {}; {}", p.name, p.exit, p.criticality.consequence())
+            }
+            None => println!("process {} failed: {}", p.name, p.exit),
+        }
+    }
+    let failed = summary.processes.iter().any(|p| !p.ok);
+    match &summary.stopped_by {
+        Some(link) => println!("the flight stopped early: {link} ended"),
+        None if failed => println!("the flight continued to its end despite the failures above"),
+        None => {}
     }
 }
