@@ -167,10 +167,7 @@ impl PositionController {
     /// hover estimate as thrust; computed from no pose (`pose_timestamp_ns` 0).
     pub fn blind_descent(&mut self, fraction: f64, yaw_rad: f64, header: SampleHeader) -> ControlOutput {
         let thrust = (fraction * self.hover_estimate_pwm()).clamp(0.0, self.config.limits.thrust_max_pwm);
-        let mut telemetry = ControllerTelemetry::new(header, self.choice.telemetry_kind());
-        let weights: Vec<f32> = self.adaptive_weights().iter().map(|&w| w as f32).collect();
-        telemetry.set_adaptive_weights(&weights).expect("regressor sets fit the telemetry (validated)");
-        telemetry.adaptive_output_pwm = self.adaptive_pwm as f32;
+        let telemetry = self.telemetry(header);
         let setpoint = AttitudeSetpoint { thrust_pwm: thrust as f32, ..motors_off(header, yaw_rad) };
         ControlOutput { setpoint, telemetry }
     }
@@ -187,9 +184,8 @@ impl PositionController {
 
     /// One control tick with the newest `command`; `header` stamps the outputs.
     pub fn update(&mut self, command: &PositionCommand, header: SampleHeader) -> ControlOutput {
-        let mut telemetry = ControllerTelemetry::new(header, self.choice.telemetry_kind());
         let Some(pose) = self.pose else {
-            return ControlOutput { setpoint: motors_off(header, command.yaw_rad), telemetry };
+            return ControlOutput { setpoint: motors_off(header, command.yaw_rad), telemetry: self.telemetry(header) };
         };
         let dt = self.config.period_s();
         let position = pose.position_m;
@@ -199,7 +195,7 @@ impl PositionController {
         let phase = command.phase().unwrap_or(FlightPhase::Idle);
         self.update_ground_state(phase, height, height_cmd, velocity[2]);
         if self.on_ground {
-            return ControlOutput { setpoint: motors_off(header, command.yaw_rad), telemetry };
+            return ControlOutput { setpoint: motors_off(header, command.yaw_rad), telemetry: self.telemetry(header) };
         }
 
         // Errors in world ENU, rotated into the heading-aligned vehicle-1 frame (eq 4.25).
@@ -223,13 +219,12 @@ impl PositionController {
         // forward; bus roll > 0 tips the right side down and accelerates to
         // the right, i.e. away from +y (left).
         let (pitch, roll) = self.limit_tilt(forward_terms.total(), -left_terms.total());
-        let adaptive_pwm = match &mut self.mrac {
+        let (adaptive_pwm, reference_model) = match &mut self.mrac {
             Some(mrac) => {
                 let out = mrac.update(height, velocity[2], height_cmd, dt, !self.adaptation_frozen);
-                telemetry.reference_model = [out.reference[0] as f32, out.reference[1] as f32];
-                out.acceleration * self.pwm_per_acceleration
+                (out.acceleration * self.pwm_per_acceleration, [out.reference[0] as f32, out.reference[1] as f32])
             }
-            None => 0.0,
+            None => (0.0, [0.0; 2]),
         };
         self.adaptive_pwm = adaptive_pwm;
         let limits = self.config.limits;
@@ -237,12 +232,11 @@ impl PositionController {
         let thrust = thrust_raw.clamp(limits.thrust_min_pwm, limits.thrust_max_pwm);
         self.saturation[2] = (thrust_raw - thrust).signum() * f64::from(u8::from(thrust_raw != thrust));
 
+        let mut telemetry = self.telemetry(header);
         fill_telemetry(&mut telemetry, [forward_terms, left_terms, altitude_terms]);
+        telemetry.reference_model = reference_model;
         telemetry.pose_timestamp_ns = pose.header.timestamp_ns;
         telemetry.tracking_error_m = [world_err[0] as f32, world_err[1] as f32, (height_cmd - height) as f32];
-        telemetry.adaptive_output_pwm = adaptive_pwm as f32;
-        let weights: Vec<f32> = self.adaptive_weights().iter().map(|&w| w as f32).collect();
-        telemetry.set_adaptive_weights(&weights).expect("regressor sets fit the telemetry (validated)");
         let setpoint = AttitudeSetpoint {
             header,
             pose_timestamp_ns: pose.header.timestamp_ns,
@@ -252,6 +246,16 @@ impl PositionController {
             thrust_pwm: thrust as f32,
         };
         ControlOutput { setpoint, telemetry }
+    }
+
+    /// Telemetry stamped `header` with the weights and adaptive output as they
+    /// stand (every tick reports them, on the ground and in a blind descent too).
+    fn telemetry(&self, header: SampleHeader) -> ControllerTelemetry {
+        let mut telemetry = ControllerTelemetry::new(header, self.choice.telemetry_kind());
+        let weights: Vec<f32> = self.adaptive_weights().iter().map(|&w| w as f32).collect();
+        telemetry.set_adaptive_weights(&weights).expect("regressor sets fit the telemetry (validated)");
+        telemetry.adaptive_output_pwm = self.adaptive_pwm as f32;
+        telemetry
     }
 
     /// Limits the tilt (pitch, roll) to the configured angle, scaling both

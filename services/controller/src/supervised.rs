@@ -128,6 +128,7 @@ impl SupervisedController {
             now_ns: now,
             airborne: !self.law.is_on_ground(),
             height_m: position.map_or(0.0, |p| p[2] - ground_z),
+            vertical_speed_m_s: self.law.velocity()[2],
             pose_age_ns: pose_age,
             command_age_ns: command_age,
             heartbeat_age_ns: external.heartbeat_age_ns,

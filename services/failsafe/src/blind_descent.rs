@@ -72,18 +72,24 @@ pub struct BlindDescent {
 }
 
 impl BlindDescent {
-    /// The descent from `height_m` above the floor (the last known height; a
-    /// negative one counts as 0).
-    pub fn plan(params: BlindDescentParams, height_m: f64) -> Self {
-        let height = if height_m.is_finite() { height_m.max(0.0) } else { 0.0 };
+    /// The descent from `height_m` above the floor with vertical speed
+    /// `vertical_speed_m_s` (m/s, up; the last known state: a vehicle still
+    /// climbing first has to stop). A negative height counts as 0, a
+    /// non-finite value as 0.
+    pub fn plan(params: BlindDescentParams, height_m: f64, vertical_speed_m_s: f64) -> Self {
+        let finite_or_zero = |v: f64| if v.is_finite() { v } else { 0.0 };
+        let height = finite_or_zero(height_m).max(0.0);
+        let v0 = finite_or_zero(vertical_speed_m_s);
         let acceleration = params.accelerate_deficit * GRAVITY_M_S2;
-        let full_accelerate_s = params.speed_m_s / acceleration;
-        let accelerate_distance = 0.5 * acceleration * full_accelerate_s * full_accelerate_s;
-        let (accelerate_s, floor_s) = if height <= accelerate_distance {
-            let t = (2.0 * height / acceleration).sqrt();
+        // Accelerate from v0 to -speed; already sinking faster, coast at once.
+        let full_accelerate_s = ((v0 + params.speed_m_s) / acceleration).max(0.0);
+        let height_after = height + v0 * full_accelerate_s - 0.5 * acceleration * full_accelerate_s.powi(2);
+        let (accelerate_s, floor_s) = if height_after <= 0.0 {
+            let t = (v0 + (v0 * v0 + 2.0 * acceleration * height).sqrt()) / acceleration;
             (t, t)
         } else {
-            (full_accelerate_s, full_accelerate_s + (height - accelerate_distance) / params.speed_m_s)
+            let sink = (-(v0 - acceleration * full_accelerate_s)).max(params.speed_m_s);
+            (full_accelerate_s, full_accelerate_s + height_after / sink)
         };
         let ramp_start_s = (floor_s - params.ramp_lead_s).max(0.0);
         let duration_s = ramp_start_s + params.ramp_s + params.settle_s;
@@ -142,7 +148,7 @@ mod tests {
 
     #[test]
     fn from_half_a_metre_it_sinks_at_the_descent_speed_and_never_above_hover() {
-        let d = BlindDescent::plan(PARAMS, 0.5);
+        let d = BlindDescent::plan(PARAMS, 0.5, 0.0);
         // 0.51 s to reach 0.25 m/s over 6.4 cm, then 1.74 s at 0.25 m/s.
         assert!((d.duration_s() - (2.255 - 0.3 + 1.0 + 0.5)).abs() < 0.01, "{}", d.duration_s());
         let (h, v) = fall(&d, 0.5, 1.5);
@@ -160,13 +166,27 @@ mod tests {
 
     #[test]
     fn from_a_low_hover_the_ramp_starts_at_once_and_motors_stop_early() {
-        let d = BlindDescent::plan(PARAMS, 0.03);
+        let d = BlindDescent::plan(PARAMS, 0.03, 0.0);
         // sqrt(2 * 0.03 / 0.49) = 0.35 s to the floor: the ramp starts 0.05 s in.
         assert!((d.duration_s() - 1.55).abs() < 1e-3, "{}", d.duration_s());
         assert!((d.thrust_fraction(0.0) - 0.95).abs() < 1e-12);
         assert!((d.thrust_fraction(1.1) - 0.5).abs() < 1e-12);
-        assert_eq!(BlindDescent::plan(PARAMS, -1.0).duration_s(), 1.5, "below the floor counts as on it");
-        assert_eq!(BlindDescent::plan(PARAMS, f64::NAN).duration_s(), 1.5);
+        assert_eq!(BlindDescent::plan(PARAMS, -1.0, 0.0).duration_s(), 1.5, "below the floor counts as on it");
+        assert_eq!(BlindDescent::plan(PARAMS, f64::NAN, f64::NAN).duration_s(), 1.5);
+    }
+
+    #[test]
+    fn a_climbing_vehicle_is_stopped_first_and_a_sinking_one_coasts_at_its_speed() {
+        let level = BlindDescent::plan(PARAMS, 0.5, 0.0).duration_s();
+        // Climbing at 0.5 m/s: 1 s more of the deficit to stop it, 25 cm higher.
+        let climbing = BlindDescent::plan(PARAMS, 0.5, 0.5);
+        assert!(climbing.duration_s() > level + 1.0, "{} vs {level}", climbing.duration_s());
+        let (h, v) = fall(&climbing, 0.5, climbing.duration_s());
+        assert!(h < 1e-9 && v <= 0.0, "on the floor by motors off: {h} m, {v} m/s");
+        // Sinking at 0.4 m/s (faster than the descent speed): no acceleration phase.
+        let sinking = BlindDescent::plan(PARAMS, 0.5, -0.4);
+        assert!((sinking.thrust_fraction(0.0) - (1.0 - PARAMS.coast_deficit)).abs() < 1e-12);
+        assert!((sinking.duration_s() - (0.5 / 0.4 - 0.3 + 1.5)).abs() < 1e-9, "{}", sinking.duration_s());
     }
 
     #[test]

@@ -39,6 +39,8 @@ pub struct Inputs {
     pub airborne: bool,
     /// Last known height above the floor, m (plans the blind descent).
     pub height_m: f64,
+    /// Last known vertical speed, m/s, up (plans the blind descent).
+    pub vertical_speed_m_s: f64,
     /// Age of the newest usable pose (tracked, finite, not rejected); `None` before the first.
     pub pose_age_ns: Option<u64>,
     /// Age of the newest position command; `None` before the first.
@@ -194,8 +196,8 @@ impl Supervisor {
         if action == self.decision.action && reason == self.decision.reason {
             return;
         }
-        let blind_descent =
-            (action == Action::BlindDescent).then(|| BlindDescent::plan(self.limits.blind_descent, inputs.height_m));
+        let blind_descent = (action == Action::BlindDescent)
+            .then(|| BlindDescent::plan(self.limits.blind_descent, inputs.height_m, inputs.vertical_speed_m_s));
         let since_ns = if action == Action::None { 0 } else { inputs.now_ns };
         self.decision = Decision { action, reason, since_ns, blind_descent };
     }
@@ -236,6 +238,7 @@ mod tests {
             now_ns: t_ms * MS,
             airborne: true,
             height_m: 0.5,
+            vertical_speed_m_s: 0.0,
             pose_age_ns: Some(5 * MS),
             command_age_ns: Some(10 * MS),
             heartbeat_age_ns: Some(50 * MS),
