@@ -47,7 +47,14 @@ fn every_payload_round_trips_and_notifies() {
     );
     assert_round_trip(
         &node,
-        AttitudeSetpoint { header: header(3), pose_timestamp_ns: 17, roll_rad: 0.01, pitch_rad: -0.02, yaw_rad: 0.3, thrust_pwm: 38_000.0 },
+        AttitudeSetpoint {
+            header: header(3),
+            pose_timestamp_ns: 17,
+            roll_rad: 0.01,
+            pitch_rad: -0.02,
+            yaw_rad: 0.3,
+            thrust_pwm: 38_000.0,
+        },
     );
     assert_round_trip(
         &node,

@@ -352,20 +352,32 @@ fn mocap_killed_in_the_3_cm_hover() {
 #[test]
 fn motive_reports_the_body_untracked_for_3_s() {
     for height in [0.5, 0.03] {
-        assert_mocap_fault_is_safe(&format!("natnet-untracked-{}cm", (height * 100.0).round()), height, Fault::Natnet("untracked", 3.0));
+        assert_mocap_fault_is_safe(
+            &format!("natnet-untracked-{}cm", (height * 100.0).round()),
+            height,
+            Fault::Natnet("untracked", 3.0),
+        );
     }
 }
 
 #[test]
 fn motive_sends_nan_positions_for_3_s() {
     for height in [0.5, 0.03] {
-        assert_mocap_fault_is_safe(&format!("natnet-nan-{}cm", (height * 100.0).round()), height, Fault::Natnet("nan", 3.0));
+        assert_mocap_fault_is_safe(
+            &format!("natnet-nan-{}cm", (height * 100.0).round()),
+            height,
+            Fault::Natnet("nan", 3.0),
+        );
     }
 }
 
 #[test]
 fn the_body_jumps_1_m_up_for_3_s() {
     for height in [0.5, 0.03] {
-        assert_mocap_fault_is_safe(&format!("natnet-jump-{}cm", (height * 100.0).round()), height, Fault::Natnet("jump", 3.0));
+        assert_mocap_fault_is_safe(
+            &format!("natnet-jump-{}cm", (height * 100.0).round()),
+            height,
+            Fault::Natnet("jump", 3.0),
+        );
     }
 }

@@ -2,8 +2,9 @@
 //! (recorder, tail, replay, launch's summary) is written once.
 
 use ipc_types::{
-    open_publisher, open_subscriber, AttitudeSetpoint, BusError, BusNode, ControllerTelemetry, FailsafeState, FlightEvent, Heartbeat,
-    Payload, Pose, PositionCommand, SampleHeader, Stream, SimTruth, StreamPublisher, StreamSubscriber, VehicleTelemetry,
+    open_publisher, open_subscriber, AttitudeSetpoint, BusError, BusNode, ControllerTelemetry, FailsafeState,
+    FlightEvent, Heartbeat, Payload, Pose, PositionCommand, SampleHeader, SimTruth, Stream, StreamPublisher,
+    StreamSubscriber, VehicleTelemetry,
 };
 
 /// Declares `AnySample`, `AnySubscriber` and `AnyPublisher` over every payload.

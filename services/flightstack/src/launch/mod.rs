@@ -69,6 +69,9 @@ fn vehicle_processes(v: &VehicleProfile) -> Vec<(&'static str, Vec<String>)> {
     if let Some(file) = &v.controller_file {
         controller.extend(["--controller-config".into(), path(file)]);
     }
+    if let Some(fence) = &v.geofence {
+        controller.extend(["--geofence".into(), serde_json::to_string(fence).expect("a fence is plain numbers")]);
+    }
     let natnet_target = match v.mocap_multicast {
         Some(group) => std::net::SocketAddr::new(group.into(), v.mocap_listen.port()),
         None => v.mocap_listen,

@@ -5,7 +5,7 @@
 
 use std::collections::BTreeMap;
 
-use ipc_types::{BusError, BusNode, FlightPhase, Pose, PositionCommand, Stream};
+use ipc_types::{BusError, BusNode, FailsafeAction, FailsafeReason, FlightPhase, Pose, PositionCommand, Stream};
 use recorder::{AnySample, AnySubscriber, StreamStats};
 
 use crate::experiment::TraceSample;
@@ -30,6 +30,8 @@ pub struct VehicleMonitor {
     pub deadline_misses: u64,
     /// Bus time of the first position command (the mission start), ns.
     pub mission_start_ns: Option<u64>,
+    /// Every change of the failsafe supervisor's action: (bus time ns, action, reason).
+    pub failsafe_changes: Vec<(u64, FailsafeAction, FailsafeReason)>,
     ground_z_m: f64,
     pose: Option<Pose>,
     command: Option<PositionCommand>,
@@ -51,6 +53,7 @@ impl VehicleMonitor {
             max_pose_latency_s: 0.0,
             deadline_misses: 0,
             mission_start_ns: None,
+            failsafe_changes: Vec::new(),
             ground_z_m,
             pose: None,
             command: None,
@@ -111,12 +114,22 @@ impl VehicleMonitor {
                     weights,
                     thrust_pwm: self.thrust_pwm,
                     phase: command.phase().unwrap_or(FlightPhase::Idle),
+                    failsafe: self.failsafe_changes.last().map_or(FailsafeAction::None, |&(_, action, _)| action),
                 });
+            }
+            AnySample::FailsafeState(state) => {
+                let (Ok(action), Ok(reason)) = (state.action(), state.reason()) else { return };
+                if self
+                    .failsafe_changes
+                    .last()
+                    .map_or(action != FailsafeAction::None, |&(_, a, r)| (a, r) != (action, reason))
+                {
+                    self.failsafe_changes.push((state.header.timestamp_ns, action, reason));
+                }
             }
             AnySample::VehicleTelemetry(_)
             | AnySample::FlightEvent(_)
             | AnySample::Heartbeat(_)
-            | AnySample::FailsafeState(_)
             | AnySample::SimTruth(_) => {}
         }
     }

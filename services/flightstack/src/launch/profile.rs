@@ -250,7 +250,10 @@ mod tests {
         assert!(loaded.vehicles[0].geofence.is_some());
         let narrow = wide.replace("max_m = [2.0, 2.0, 2.0]", "max_m = [0.2, 2.0, 2.0]");
         let error = format!("{:#}", Profile::load(&write("fence-narrow", &profile(&narrow))).unwrap_err());
-        assert!(error.contains("box.toml") && error.contains("segment") && error.contains("outside the fence"), "{error}");
+        assert!(
+            error.contains("box.toml") && error.contains("segment") && error.contains("outside the fence"),
+            "{error}"
+        );
         let empty = wide.replace("max_m = [2.0, 2.0, 2.0]", "max_m = [-3.0, 2.0, 2.0]");
         let error = format!("{:#}", Profile::load(&write("fence-empty", &profile(&empty))).unwrap_err());
         assert!(error.contains("geofence.max_m"), "{error}");
