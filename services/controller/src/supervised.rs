@@ -14,9 +14,13 @@ use crate::config::ControllerConfig;
 use crate::pose_gate::{PoseGate, PoseVerdict};
 use crate::position::{ControlOutput, ControllerChoice, PositionController};
 
-/// A failsafe landing aims this far into the floor (m), as the missions'
-/// landings do, so touchdown is detected on a vehicle resting on it.
-const LAND_BELOW_FLOOR_M: f64 = 0.001;
+/// A failsafe landing steps the command this far into the floor, m. The
+/// altitude loop follows the reference model (eq 4.33), which nears its
+/// target exponentially with a 1.3 s time constant: aimed 1 mm into the
+/// floor, as the missions' 3 cm landings are, a landing from 0.5 m takes
+/// about 6 s to touch; aimed 5 cm in, the vehicle crosses the floor at 91 %
+/// of the step, about 2.6 s after it, still slower than 0.1 m/s.
+const LAND_BELOW_FLOOR_M: f64 = 0.05;
 
 /// What the supervisor hears from outside the controller in one tick.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -152,11 +156,9 @@ impl SupervisedController {
             Action::Hold => self.law.update(&hold_command(&target, header), header),
             Action::Land => {
                 self.law.set_failsafe_landing(true);
-                let descended = (now.saturating_sub(target.since_ns)) as f64 * 1e-9 * limits.land_speed_m_s;
-                let z = (target.position_m[2] - descended).max(ground_z - LAND_BELOW_FLOOR_M);
                 let [x, y, _] = target.position_m;
-                let landing =
-                    PositionCommand::new(header, [x, y, z], target.yaw_rad, [0.0; 3], 0, FlightPhase::Landing);
+                let floor = [x, y, ground_z - LAND_BELOW_FLOOR_M];
+                let landing = PositionCommand::new(header, floor, target.yaw_rad, [0.0; 3], 0, FlightPhase::Landing);
                 self.law.update(&landing, header)
             }
             Action::BlindDescent => {
@@ -223,6 +225,8 @@ mod tests {
         Drop,
         /// Delivered 1 m higher than measured.
         JumpUp,
+        /// Delivered, but the waypointer dies at the fault: no command after it.
+        CommandsStop,
     }
 
     /// What the plant really did from the fault on.
@@ -249,11 +253,23 @@ mod tests {
     /// Hovers at `height_m` (take-off at 1 s) with MRAC-RBF in lockstep; from
     /// `fault_s` to `fault_s + fault_for_s` every frame meets `fate`.
     fn hover_with_fault(height_m: f64, fault_s: f64, fault_for_s: f64, fate: Fate) -> Flown {
-        let plant = PlantConfig::thesis_default();
+        hover(&PlantConfig::thesis_default(), None, height_m, fault_s, fault_for_s, fate)
+    }
+
+    /// [`hover_with_fault`] on `plant`, inside `geofence` if given.
+    fn hover(
+        plant: &PlantConfig,
+        geofence: Option<Geofence>,
+        height_m: f64,
+        fault_s: f64,
+        fault_for_s: f64,
+        fate: Fate,
+    ) -> Flown {
         let ground = plant.floor_z_m + plant.vehicle.geometry.contact_offset_m;
         let config = ControllerConfig::thesis();
-        let mut controller = SupervisedController::new(config, ControllerChoice::MracRbf, &plant.vehicle, ground, None);
-        let mut sim = Simulation::new(&plant, Start::OnFloor { x: 0.0, y: 0.0, yaw: 0.0 }, 7);
+        let mut controller =
+            SupervisedController::new(config, ControllerChoice::MracRbf, &plant.vehicle, ground, geofence);
+        let mut sim = Simulation::new(plant, Start::OnFloor { x: 0.0, y: 0.0, yaw: 0.0 }, 7);
         let mut flown = Flown {
             highest_m: f64::MIN,
             safe_after_s: None,
@@ -262,13 +278,16 @@ mod tests {
             weights_changed_while_frozen: false,
         };
         let (mut frozen_weights, mut touched, mut vz_before, mut sequence) = (None::<Vec<f64>>, false, 0.0, 0);
+        let mut command = PositionCommand::default();
         for step in 0..((fault_s + 7.0) * 1000.0) as u64 {
             let t = sim.time_s();
             if step % 5 == 0 {
                 let header = SampleHeader::new(sim.time_ns(), step);
                 let (phase, z) =
                     if t < 1.0 { (FlightPhase::Idle, ground) } else { (FlightPhase::TakingOff, ground + height_m) };
-                let command = PositionCommand::new(header, [0.0, 0.0, z], 0.0, [0.0; 3], 1, phase);
+                if fate != Fate::CommandsStop || t < fault_s {
+                    command = PositionCommand::new(header, [0.0, 0.0, z], 0.0, [0.0; 3], 1, phase);
+                }
                 let out = controller.update(Some(&command), header, &ExternalInputs::default());
                 let sp = out.control.setpoint;
                 sim.set_command(attitude_lqr::AttitudeCommand {
@@ -292,7 +311,7 @@ mod tests {
                 let mut pose = pose_of(&frame, sequence);
                 sequence += 1;
                 match if faulty { fate } else { Fate::Deliver } {
-                    Fate::Deliver => {}
+                    Fate::Deliver | Fate::CommandsStop => {}
                     Fate::Drop => continue,
                     Fate::JumpUp => pose.position_m[2] += 1.0,
                 }
@@ -339,6 +358,42 @@ mod tests {
             let flown = hover_with_fault(height, 9.0, 2.0, Fate::JumpUp);
             assert_safe(&format!("jump at {height} m"), height, &flown);
             assert!(flown.actions.contains(&Action::BlindDescent), "{flown:?}");
+        }
+    }
+
+    /// The thesis plant pushed along +x with `force_n` (N) from 9 s for `for_s`.
+    fn pushed(force_n: f64, for_s: f64) -> PlantConfig {
+        let mut plant = PlantConfig::thesis_default();
+        let push = sim_plant::effects::Push { force_n: [force_n, 0.0, 0.0], start_s: 9.0, duration_s: for_s };
+        plant.effects.push(sim_plant::effects::Effect::Push(push));
+        plant
+    }
+
+    const FENCE: Geofence =
+        Geofence { min_m: [-0.3, -0.3, -0.1], max_m: [0.3, 0.3, 1.5], hard_margin_m: 0.3, max_speed_m_s: 1.0 };
+
+    #[test]
+    fn a_push_across_the_soft_fence_lands_and_across_the_hard_fence_stops_the_motors() {
+        // 0.08 N for 1 s carries the vehicle across the soft fence (0.3 m) but
+        // not the hard one (0.6 m): it lands where it is.
+        let soft = hover(&pushed(0.08, 1.0), Some(FENCE), 0.5, 9.0, 0.0, Fate::Deliver);
+        println!("soft: {soft:?}");
+        assert_eq!(soft.actions, [Action::None, Action::Land], "{soft:?}");
+        assert!(soft.safe_after_s.is_some_and(|t| t < 5.0), "{soft:?}");
+        assert!(soft.touchdown_speed_m_s < 0.5, "{soft:?}");
+        // 0.4 N for 1.5 s, three times what 20 degrees of tilt can hold, carries
+        // it across the hard fence: motors off, wherever it is.
+        let hard = hover(&pushed(0.4, 1.5), Some(FENCE), 0.5, 9.0, 0.0, Fate::Deliver);
+        println!("hard: {hard:?}");
+        assert_eq!(hard.actions.last(), Some(&Action::MotorsOff), "{hard:?}");
+    }
+
+    #[test]
+    fn a_dead_waypointer_means_hold_then_land_where_the_vehicle_is() {
+        for height in [0.5, 0.03] {
+            let flown = hover_with_fault(height, 9.0, 0.0, Fate::CommandsStop);
+            assert_safe(&format!("waypointer dead at {height} m"), height, &flown);
+            assert_eq!(flown.actions, [Action::None, Action::Hold, Action::Land], "{flown:?}");
         }
     }
 

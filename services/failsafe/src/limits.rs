@@ -23,8 +23,6 @@ pub struct FailsafeLimits {
     pub heartbeat_timeout_s: f64,
     /// Battery below this while airborne: land, V (0 disables the check).
     pub battery_land_v: f64,
-    /// Descent speed of a failsafe landing (the commanded ramp), m/s.
-    pub land_speed_m_s: f64,
     /// The blind descent.
     pub blind_descent: BlindDescentParams,
 }
@@ -49,7 +47,6 @@ impl FailsafeLimits {
             ("command_hold_after_s", self.command_hold_after_s),
             ("command_land_after_s", self.command_land_after_s),
             ("heartbeat_timeout_s", self.heartbeat_timeout_s),
-            ("land_speed_m_s", self.land_speed_m_s),
         ];
         for (key, value) in positive {
             if !(value.is_finite() && value > 0.0) {

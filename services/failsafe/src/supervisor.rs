@@ -219,7 +219,6 @@ mod tests {
             command_land_after_s: 0.75,
             heartbeat_timeout_s: 0.5,
             battery_land_v: 3.1,
-            land_speed_m_s: 0.3,
             blind_descent: BlindDescentParams {
                 speed_m_s: 0.25,
                 accelerate_deficit: 0.05,
