@@ -14,13 +14,17 @@ use controller::{ControllerChoice, ControllerConfig, ExternalInputs, SupervisedC
 use failsafe::{Geofence, OperatorRequest};
 use ipc_types::{
     node_with_prefix, open_publisher, open_subscriber, AttitudeSetpoint, ControllerTelemetry, FailsafeState,
-    FlightEvent, FlightEventKind, Pose, PositionCommand, ProcessState, SampleHeader, VehicleTelemetry,
+    FlightEvent, FlightEventKind, Heartbeat, Pose, PositionCommand, ProcessState, SampleHeader, VehicleTelemetry,
 };
 use runtime::DeadlineTimer;
 use sim_plant::plant_file::PlantConfig;
 
 /// Vehicle telemetry silent for this long means the link to the vehicle is lost, ns.
 const LINK_SILENT_NS: u64 = 500_000_000;
+
+/// The processes the flight cannot do without: their heartbeats are watched
+/// (from the first one heard) and the oldest newest one goes to the supervisor.
+const FLIGHT_CRITICAL: [&str; 4] = ["mocap", "waypointer", "sim-plant", "radio"];
 
 /// Command line of the `controller` process.
 #[derive(Debug, Parser)]
@@ -70,6 +74,7 @@ fn main() -> anyhow::Result<()> {
     let commands = open_subscriber::<PositionCommand>(&node, vehicle)?;
     let events = open_subscriber::<FlightEvent>(&node, vehicle)?;
     let vehicle_telemetry = open_subscriber::<VehicleTelemetry>(&node, vehicle)?;
+    let heartbeats = open_subscriber::<Heartbeat>(&node, vehicle)?;
     let setpoints = open_publisher::<AttitudeSetpoint>(&node, vehicle)?;
     let telemetry = open_publisher::<ControllerTelemetry>(&node, vehicle)?;
     let failsafe_out = open_publisher::<FailsafeState>(&node, vehicle)?;
@@ -80,6 +85,7 @@ fn main() -> anyhow::Result<()> {
     let mut timer = DeadlineTimer::at_rate_hz(config.rate_hz);
     let mut command: Option<PositionCommand> = None;
     let mut newest_vehicle: Option<VehicleTelemetry> = None;
+    let mut heard: [Option<u64>; FLIGHT_CRITICAL.len()] = [None; FLIGHT_CRITICAL.len()];
     let mut last_action = law.decision().action;
     let mut sequence = 0u64;
     while !runtime::shutdown::requested() {
@@ -94,6 +100,11 @@ fn main() -> anyhow::Result<()> {
         if let Some(newest) = vehicle_telemetry.latest()? {
             newest_vehicle = Some(newest);
         }
+        heartbeats.drain(|beat| {
+            if let Some(i) = FLIGHT_CRITICAL.iter().position(|&p| p == beat.process_name()) {
+                heard[i] = heard[i].max(Some(beat.header.timestamp_ns));
+            }
+        })?;
         let mut operator = None;
         events.drain(|event| match event.kind() {
             Ok(FlightEventKind::EmergencyStop) => operator = Some(OperatorRequest::EmergencyStop),
@@ -103,7 +114,7 @@ fn main() -> anyhow::Result<()> {
         })?;
         let header = SampleHeader::now(sequence);
         let external = ExternalInputs {
-            heartbeat_age_ns: None,
+            heartbeat_age_ns: heard.iter().flatten().min().map(|&t| header.timestamp_ns.saturating_sub(t)),
             link_lost: newest_vehicle
                 .is_some_and(|t| header.timestamp_ns.saturating_sub(t.header.timestamp_ns) > LINK_SILENT_NS),
             battery_v: newest_vehicle.map(|t| f64::from(t.battery_v)),
