@@ -4,6 +4,7 @@
 //! code; it does no I/O and never touches the bus itself.
 
 pub mod config;
+pub mod hover_estimate;
 pub mod lyapunov;
 pub mod mrac;
 pub mod pid;

@@ -9,6 +9,7 @@ use ipc_types::{
 use sim_plant::vehicle::VehicleParams;
 
 use crate::config::ControllerConfig;
+use crate::hover_estimate::HoverEstimate;
 use crate::mrac::Mrac;
 use crate::pid::{Pid, PidTerms};
 use crate::regressors::Regressors;
@@ -66,7 +67,13 @@ pub struct PositionController {
     adaptation_frozen: bool,
     failsafe_landing: bool,
     adaptive_pwm: f64,
+    hover_window: HoverEstimate,
 }
+
+/// The hover estimate averages this much flight, s: long enough to average
+/// the thrust's tick-to-tick noise (tenths of a percent) away, short enough
+/// to follow the ground effect and the battery.
+const HOVER_WINDOW_S: f64 = 1.0;
 
 /// The hover thrust estimate stays within these fractions of the model's
 /// hover thrust: ground effect lowers the need by up to 16 % (eq 3.4 at the
@@ -100,10 +107,12 @@ impl PositionController {
                 Some(Mrac::new(&config.mrac, Regressors::rbf(&config.mrac.rbf), config.period_s()))
             }
         };
+        let pwm_per_acceleration = vehicle.mass_kg / (4.0 * vehicle.thrust_map.k_f_n_per_pwm);
         Self {
+            hover_window: HoverEstimate::new(HOVER_WINDOW_S, config.period_s(), pwm_per_acceleration),
             velocity: VelocityEstimator::new(config.velocity.cutoff_hz),
             hover_pwm: vehicle.hover_pwm(),
-            pwm_per_acceleration: vehicle.mass_kg / (4.0 * vehicle.thrust_map.k_f_n_per_pwm),
+            pwm_per_acceleration,
             config,
             choice,
             ground_z_m,
@@ -154,12 +163,14 @@ impl PositionController {
         self.failsafe_landing = landing;
     }
 
-    /// The thrust that holds the vehicle now, PWM per motor: the model's
-    /// hover thrust plus what the altitude integrator and the MRAC have
-    /// learned (ground effect, battery, payload), within
+    /// The thrust that holds the vehicle now, PWM per motor: what held it
+    /// over the last second of flight with a usable pose ([`HoverEstimate`]);
+    /// before a whole second was flown, the model's hover thrust plus what the
+    /// altitude integrator and the MRAC have learned. Within
     /// [`HOVER_ESTIMATE_RANGE`] of the model's.
     pub fn hover_estimate_pwm(&self) -> f64 {
-        let learned = self.hover_pwm + self.axes[2].integral() + self.adaptive_pwm;
+        let learned =
+            self.hover_window.estimate_pwm().unwrap_or(self.hover_pwm + self.axes[2].integral() + self.adaptive_pwm);
         learned.clamp(HOVER_ESTIMATE_RANGE.0 * self.hover_pwm, HOVER_ESTIMATE_RANGE.1 * self.hover_pwm)
     }
 
@@ -195,6 +206,7 @@ impl PositionController {
         let phase = command.phase().unwrap_or(FlightPhase::Idle);
         self.update_ground_state(phase, height, height_cmd, velocity[2]);
         if self.on_ground {
+            self.hover_window.clear();
             return ControlOutput { setpoint: motors_off(header, command.yaw_rad), telemetry: self.telemetry(header) };
         }
 
@@ -231,6 +243,9 @@ impl PositionController {
         let thrust_raw = self.hover_pwm + altitude_terms.total() + adaptive_pwm;
         let thrust = thrust_raw.clamp(limits.thrust_min_pwm, limits.thrust_max_pwm);
         self.saturation[2] = (thrust_raw - thrust).signum() * f64::from(u8::from(thrust_raw != thrust));
+        if !self.adaptation_frozen {
+            self.hover_window.observe(thrust, velocity[2]);
+        }
 
         let mut telemetry = self.telemetry(header);
         fill_telemetry(&mut telemetry, [forward_terms, left_terms, altitude_terms]);

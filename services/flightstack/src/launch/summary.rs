@@ -43,6 +43,19 @@ pub struct VehicleSummary {
     pub tracking: ControllerResult,
     /// The same indices of the lockstep experiment over the same span.
     pub lockstep: ControllerResult,
+    /// Every change of the failsafe supervisor's action, in order.
+    pub failsafe: Vec<FailsafeChange>,
+}
+
+/// One change of the failsafe supervisor's action.
+#[derive(Debug, Clone, Serialize)]
+pub struct FailsafeChange {
+    /// When, s after the processes were started.
+    pub at_s: f64,
+    /// The new action (`None`, `Hold`, `Land`, `BlindDescent`, `MotorsOff`, `EmergencyStop`).
+    pub action: String,
+    /// Why.
+    pub reason: String,
 }
 
 /// How one process ended.
@@ -104,6 +117,15 @@ pub fn vehicle_summary(monitor: &VehicleMonitor, vehicle: &VehicleProfile, start
         first_setpoint_s: monitor.first_setpoint_ns.map(|ns| ns.saturating_sub(start_ns) as f64 * 1e-9),
         tracking: score(&multi_process, &vehicle.mission, &vehicle.controller),
         lockstep: score(&lockstep, &vehicle.mission, &vehicle.controller),
+        failsafe: monitor
+            .failsafe_changes
+            .iter()
+            .map(|&(ns, action, reason)| FailsafeChange {
+                at_s: ns.saturating_sub(start_ns) as f64 * 1e-9,
+                action: format!("{action:?}"),
+                reason: format!("{reason:?}"),
+            })
+            .collect(),
     }
 }
 
@@ -153,6 +175,12 @@ pub fn print(summary: &Summary) {
                 let section = if i == 0 { label } else { "" };
                 println!("{section:<10} {index:<16} {:>16} {:>16}", show(a.mean, a.n), show(b.mean, b.n));
             }
+        }
+        if v.failsafe.is_empty() {
+            println!("failsafe: no action");
+        }
+        for change in &v.failsafe {
+            println!("failsafe at {:.2} s: {} ({})", change.at_s, change.action, change.reason);
         }
     }
     for p in &summary.processes {
