@@ -78,16 +78,19 @@ impl NatNetEncoder {
 
     /// The datagram Motive would send for the motion-capture `sample` leaving
     /// at `transmit_ns` (ns, same clock), so capture and transmit ticks carry
-    /// the modelled latency plus however late the frame goes out; `None` while
+    /// the modelled latency plus however late the frame goes out; an occluded
+    /// (untracked) sample goes out with its tracking bit cleared; `None` while
     /// a freeze holds the frame back. Every sample takes a frame number, sent
     /// or not, as Motive's cameras keep counting.
     pub fn datagram(&mut self, sample: &crate::sensors::MocapSample, transmit_ns: u64) -> Option<Vec<u8>> {
         let frame_number = self.frame_number;
         self.frame_number = self.frame_number.wrapping_add(1);
-        let body = MotiveBody::from_enu(self.rigid_body_id, &sample.position, &sample.attitude, true);
+        let body = MotiveBody::from_enu(self.rigid_body_id, &sample.position, &sample.attitude, sample.tracked);
         let body = match self.fault.and_then(|f| f.active_at(sample.capture_time_s)) {
             None => {
-                self.last_tracked = Some(body);
+                if sample.tracked {
+                    self.last_tracked = Some(body);
+                }
                 body
             }
             Some(MocapFaultKind::Untracked) => {
@@ -96,7 +99,7 @@ impl NatNetEncoder {
             Some(MocapFaultKind::Nan) => MotiveBody { position_m: [f32::NAN; 3], ..body },
             Some(MocapFaultKind::Jump) => {
                 let up = sample.position + Vector3::new(0.0, 0.0, JUMP_UP_M);
-                MotiveBody::from_enu(self.rigid_body_id, &up, &sample.attitude, true)
+                MotiveBody::from_enu(self.rigid_body_id, &up, &sample.attitude, sample.tracked)
             }
             Some(MocapFaultKind::Freeze) => return None,
         };

@@ -102,8 +102,12 @@ impl OnboardLand {
         Self { hover_pwm, floor_z_m, estimate: None, landing: None }
     }
 
-    /// A pose arrives (the external pose the radio forwards).
+    /// A pose arrives (the external pose the radio forwards); an untracked
+    /// one is ignored, as the radio forwards only tracked poses.
     pub fn observe(&mut self, frame: &MocapSample) {
+        if !frame.tracked {
+            return;
+        }
         let (_, _, yaw_rad) = frame.attitude.euler_angles();
         let velocity = match self.estimate {
             Some(last) if frame.capture_time_s > last.time_s => {
@@ -263,6 +267,22 @@ mod tests {
         assert!(touchdown_speed < 0.5, "touchdown at {touchdown_speed} m/s");
         assert!(highest < 0.55, "rose to {highest} m");
         assert!(trace.iter().filter(|s| s.0 > off.0).all(|s| s.3 && s.4 == [0; 4]), "stays down, motors off");
+    }
+
+    #[test]
+    fn an_untracked_pose_does_not_move_the_estimate() {
+        let mut lander = OnboardLand::new(40000.0, 0.0);
+        let frame = |t: f64, z: f64, tracked| MocapSample {
+            capture_time_s: t,
+            delivery_time_s: t + 0.005,
+            position: Vector3::new(0.0, 0.0, z),
+            attitude: nalgebra::UnitQuaternion::identity(),
+            tracked,
+        };
+        lander.observe(&frame(0.0, 0.5, true));
+        let before = *lander.estimate().unwrap();
+        lander.observe(&frame(0.01, 0.5, false));
+        assert_eq!(*lander.estimate().unwrap(), before);
     }
 
     #[test]

@@ -137,6 +137,14 @@ impl PlantConfig {
         require_non_negative(file, "sensors.mocap.position_noise_m", self.mocap.position_noise_m)?;
         require_non_negative(file, "sensors.mocap.attitude_noise_rad", self.mocap.attitude_noise_rad)?;
         require_non_negative(file, "sensors.mocap.latency_s", self.mocap.latency_s)?;
+        require_non_negative(file, "sensors.mocap.latency_jitter_s", self.mocap.latency_jitter_s)?;
+        if !(0.0..=1.0).contains(&self.mocap.occluded_fraction) {
+            return Err(ConfigError::invalid(
+                file,
+                "sensors.mocap.occluded_fraction",
+                format!("must be a share of frames from 0 to 1, got {}", self.mocap.occluded_fraction),
+            ));
+        }
         require_non_negative(file, "sensors.onboard.gyro_noise_rad_s", self.onboard.gyro_noise_rad_s)?;
         require_non_negative(file, "sensors.onboard.attitude_noise_rad", self.onboard.attitude_noise_rad)?;
         for (i, b) in self.onboard.gyro_bias_rad_s.iter().enumerate() {
@@ -196,6 +204,12 @@ mod tests {
         assert!(err.contains("bad.toml") && err.contains("physics.rate_hz"), "{err}");
         let err = load("[sensors.mocap]\nlatency_s = -1.0\n").unwrap_err().to_string();
         assert!(err.contains("sensors.mocap.latency_s"), "{err}");
+        let err = load("[sensors.mocap]\nlatency_jitter_s = -0.001\n").unwrap_err().to_string();
+        assert!(err.contains("bad.toml") && err.contains("sensors.mocap.latency_jitter_s"), "{err}");
+        for share in ["1.5", "-0.01", "nan"] {
+            let err = load(&format!("[sensors.mocap]\noccluded_fraction = {share}\n")).unwrap_err().to_string();
+            assert!(err.contains("bad.toml") && err.contains("sensors.mocap.occluded_fraction"), "{err}");
+        }
         let err = load("[[effect]]\nid = \"motor-lag\"\n").unwrap_err().to_string();
         assert!(err.contains("bad.toml") && err.contains("time_constant_s"), "{err}");
         let missing = PlantConfig::load(Path::new("/nonexistent/plant.toml")).unwrap_err().to_string();

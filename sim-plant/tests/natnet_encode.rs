@@ -53,6 +53,7 @@ fn decoded_through(kind: MocapFaultKind) -> Vec<(f64, mocap::BodyObservation)> {
                 delivery_time_s: t + 0.005,
                 position: Vector3::new(0.2, -0.3, 0.5 + 0.1 * t),
                 attitude: UnitQuaternion::from_euler_angles(0.0, 0.0, 0.3),
+                tracked: true,
             };
             let datagram = encoder.datagram(&sample, 1_000_000_000 + ((t + 0.005) * 1e9) as u64)?;
             let frame = decode_frame(&datagram, version, 1e9).unwrap();
@@ -89,4 +90,25 @@ fn faults_reach_the_mocap_decoder_as_motive_would_send_them() {
     let frozen = decoded_through(MocapFaultKind::Freeze);
     assert_eq!(frozen.len(), 200);
     assert!(frozen.iter().all(|(t, _)| !(1.0..2.0).contains(t)));
+}
+
+#[test]
+fn occluded_frames_reach_the_mocap_decoder_untracked() {
+    let version = natnet::Version::from_bytes(NATNET_VERSION);
+    let mut encoder = NatNetEncoder::new(7, 1_000_000_000, None);
+    let sample = |t: f64, tracked| MocapSample {
+        capture_time_s: t,
+        delivery_time_s: t + 0.005,
+        position: Vector3::new(0.2, -0.3, 0.5),
+        attitude: UnitQuaternion::identity(),
+        tracked,
+    };
+    let mut decode = |s: MocapSample| {
+        let datagram = encoder.datagram(&s, 1_000_000_000 + ((s.delivery_time_s) * 1e9) as u64).unwrap();
+        decode_frame(&datagram, version, 1e9).unwrap().bodies[0]
+    };
+    assert!(decode(sample(0.0, true)).tracking_valid);
+    let occluded = decode(sample(0.01, false));
+    assert!(!occluded.tracking_valid && (occluded.position_m[2] - 0.5).abs() < 1e-6, "{occluded:?}");
+    assert!(decode(sample(0.02, true)).tracking_valid);
 }

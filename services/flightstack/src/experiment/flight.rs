@@ -70,7 +70,8 @@ impl FlightSetup<'_> {
     }
 }
 
-/// The bus pose of motion-capture `frame`, stamped with its capture time.
+/// The bus pose of motion-capture `frame`, stamped with its capture time;
+/// an occluded frame is untracked.
 pub fn pose_from(frame: &MocapSample, sequence: u64) -> Pose {
     let q = frame.attitude.quaternion();
     Pose::new(
@@ -78,7 +79,7 @@ pub fn pose_from(frame: &MocapSample, sequence: u64) -> Pose {
         frame.position.into(),
         [q.w, q.i, q.j, q.k],
         1,
-        true,
+        frame.tracked,
         (frame.delivery_time_s - frame.capture_time_s) as f32,
     )
 }

@@ -193,6 +193,8 @@ pub fn print_table(flights: &[(ControllerChoice, FlightTrace, ControllerResult)]
 mod tests {
     use std::path::Path;
 
+    use ipc_types::FailsafeAction;
+
     use super::*;
 
     fn short_mission() -> Mission {
@@ -229,6 +231,69 @@ mod tests {
         for result in [linear, rbf] {
             let pct = result.first_takeoff_rise_vs_later_pct.expect("two take-offs with a rise time");
             assert!(pct.abs() < 10.0, "with the reset, the first take-off differs by {pct} %");
+        }
+    }
+
+    /// Issue 10's "no false alarm": the full ground-effect mission on a plant
+    /// with ordinary trouble (Cheeseman-Bennett ground effect, battery sag,
+    /// 30 ms motor lag, motion-capture jitter, 1 % occluded frames) flies
+    /// without a failsafe action, and both MRACs still end their take-offs
+    /// far closer to the command than PID (seed 3: PID 1.58 cm, MRAC-linear
+    /// 0.46, MRAC-RBF 0.13). Not asserted, because it does not hold here:
+    /// MRAC below PID on landing. Every controller comes to rest on the floor,
+    /// so every landing SSE is the 1 mm the landings aim into it (on this
+    /// plant's weaker cushion PID does not hover in it as on the thesis's).
+    /// Nor the MRACs' take-off overshoot, above 100 % with this motor lag
+    /// (issue 16).
+    #[test]
+    fn realistic_trouble_raises_no_false_alarm_and_mrac_stays_ahead_on_take_off() {
+        let deploy = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../deploy");
+        let plant = PlantConfig::load(&deploy.join("plants/realistic-trouble.toml")).unwrap();
+        let mission = Mission::load(deploy.join("missions/ground-effect-cycles.toml")).unwrap();
+        let choices = vec![ControllerChoice::Pid, ControllerChoice::MracLinear, ControllerChoice::MracRbf];
+        let experiment =
+            Experiment { plant: &plant, mission: &mission, controller: ControllerConfig::thesis(), choices, seed: 3 };
+        let flights = run(&experiment, &|_| {});
+        // The motion capture draws nothing from the vehicle's state, so its own
+        // model with the flight's seed delivers the flights' frames' tracking and timing.
+        let mut mocap = sim_plant::sensors::Mocap::new(&plant.mocap, experiment.seed);
+        let rest = sim_plant::state::FlightState::at_rest(nalgebra::Vector3::zeros());
+        let steps = (mission.duration_s() * f64::from(plant.physics_rate_hz)).round() as u64;
+        let frames: Vec<_> =
+            (1..=steps).filter_map(|k| mocap.update(k as f64 / f64::from(plant.physics_rate_hz), &rest)).collect();
+        let tracked: Vec<f64> = frames.iter().filter(|f| f.tracked).map(|f| f.delivery_time_s).collect();
+        let longest_gap_s = tracked.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max);
+        eprintln!(
+            "motion capture: {} frames, {} occluded, longest gap between tracked frames {:.1} ms",
+            frames.len(),
+            frames.len() - tracked.len(),
+            1e3 * longest_gap_s
+        );
+        for (choice, trace, result) in &flights {
+            let alarms: Vec<_> = trace
+                .samples
+                .iter()
+                .filter(|s| s.failsafe != FailsafeAction::None)
+                .map(|s| (s.t_s, s.failsafe))
+                .collect();
+            for (kind, summary) in [("take-off", &result.takeoff), ("landing", &result.landing)] {
+                eprintln!(
+                    "{:<11} {kind:<8} SSE {:.3} cm, MSE {:.3} 1e-4 m^2, overshoot {:.1} %",
+                    choice.name(),
+                    mean(&summary.sse_cm),
+                    mean(&summary.mse_1e4),
+                    summary.overshoot_pct.mean.unwrap_or(f64::NAN)
+                );
+            }
+            eprintln!("{:<11} failsafe ticks other than none: {}", choice.name(), alarms.len());
+            assert!(alarms.is_empty(), "{}: failsafe acted (first at {:?})", choice.name(), alarms.first());
+        }
+        let [(_, _, pid), (_, _, linear), (_, _, rbf)] = &flights[..] else { panic!("three flights") };
+        let (p, l, r) = (mean(&pid.takeoff.sse_cm), mean(&linear.takeoff.sse_cm), mean(&rbf.takeoff.sse_cm));
+        assert!(p > 2.0 * l && p > 2.0 * r, "take-off SSE: pid {p} cm, mrac-linear {l}, mrac-rbf {r}");
+        for (choice, _, result) in &flights {
+            let sse = mean(&result.landing.sse_cm);
+            assert!((sse - 0.1).abs() < 0.02, "{}: landing SSE {sse} cm, not resting on the floor", choice.name());
         }
     }
 
