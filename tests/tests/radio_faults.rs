@@ -1,7 +1,9 @@
 //! The `radio` process flying the link-level simulated Crazyflie (`sim://`
 //! in process, or `sim-crazyflie` over cflib's UDP protocol) with the real
 //! mocap, controller and waypointer processes, under injected faults: the
-//! radio link down for 1 s, the controller killed, an emergency stop. What the radio handed to the link is read back from the
+//! radio link down for 1 s, the controller killed in a half-metre hover
+//! (the onboard land, judged from the `<vehicle>/truth` stream), an
+//! emergency stop. What the radio handed to the link is read back from the
 //! simulated Crazyflie's uplink log and matched against the setpoints the
 //! recorder saw on the bus.
 
@@ -13,7 +15,7 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use common::{repo, scratch, Bus, Running};
-use ipc_types::{monotonic_now_ns, node_with_prefix, open_subscriber, AttitudeSetpoint, VehicleTelemetry};
+use ipc_types::{monotonic_now_ns, node_with_prefix, open_subscriber, AttitudeSetpoint, SimTruth, VehicleTelemetry};
 use radio::convert::{rpyt_from_setpoint, LegacyPacket};
 use radio::sim_link::{Uplink, UplinkRecord};
 
@@ -33,7 +35,7 @@ enum Link<'a> {
     Udp,
 }
 
-/// The processes of one simulated-radio flight of `deploy/missions/ground-effect-short.toml`.
+/// The processes of one simulated-radio flight of a mission.
 struct RadioFlight {
     radio: Running,
     controller: Running,
@@ -43,7 +45,13 @@ struct RadioFlight {
 }
 
 impl RadioFlight {
+    /// A flight of `deploy/missions/ground-effect-short.toml`.
     fn start(bus: &Bus, dir: &Path, link: Link) -> Self {
+        Self::start_mission(bus, dir, link, "ground-effect-short.toml")
+    }
+
+    /// A flight of `deploy/missions/<mission>`.
+    fn start_mission(bus: &Bus, dir: &Path, link: Link, mission: &str) -> Self {
         let root = repo();
         let plant = root.join("deploy/plants/thesis-ground-effect.toml");
         let port = common::free_udp_port().to_string();
@@ -51,9 +59,8 @@ impl RadioFlight {
         let (uplink_log, recording) = (dir.join("uplink.jsonl"), dir.join("flight.mcap"));
         let recorder = Running::spawn(bus.command("recorder").arg("--out").arg(&recording));
         let mocap = Running::spawn(bus.command("mocap").args(["--listen", &listen, "--server", "127.0.0.1"]));
-        let waypointer = Running::spawn(
-            bus.command("waypointer").arg("--mission").arg(root.join("deploy/missions/ground-effect-short.toml")),
-        );
+        let waypointer =
+            Running::spawn(bus.command("waypointer").arg("--mission").arg(root.join("deploy/missions").join(mission)));
         let controller = Running::spawn(
             bus.command("controller")
                 .args(["--controller", "mrac-rbf", "--controller-config"])
@@ -268,33 +275,83 @@ fn a_short_link_drop_queues_only_the_first_50_ms_and_keeps_the_connection() {
     assert!(oldest <= MAX_AGE_NS, "a setpoint {} ms old was handed over", oldest / MS);
 }
 
+/// Reads the truth stream every millisecond into `into` until `done` says so (or 40 s pass).
+fn record_truth(
+    truth: &ipc_types::StreamSubscriber<SimTruth>,
+    into: &mut Vec<SimTruth>,
+    done: impl Fn(&[SimTruth]) -> bool,
+) {
+    let give_up = std::time::Instant::now() + Duration::from_secs(40);
+    while !done(into) {
+        assert!(std::time::Instant::now() < give_up, "gave up waiting; the last state: {:?}", into.last());
+        truth.drain(|s| into.push(s)).unwrap();
+        std::thread::sleep(Duration::from_millis(1));
+    }
+}
+
+/// Whether the last second of `truth` hovered steadily near `z_m` (within 3 cm, under 2 cm/s).
+fn steady_at(truth: &[SimTruth], z_m: f64) -> bool {
+    let Some(last) = truth.last() else { return false };
+    let second: Vec<_> =
+        truth.iter().filter(|s| s.header.timestamp_ns + 1_000 * MS >= last.header.timestamp_ns).collect();
+    second.len() >= 190
+        && second
+            .iter()
+            .all(|s| (s.position_m[2] - z_m).abs() < 0.03 && s.velocity_mps[2].abs() < 0.02 && s.on_floor == 0)
+}
+
 #[test]
-fn a_killed_controller_stops_the_motors_within_200_ms() {
+fn a_killed_controller_in_a_half_metre_hover_lands_onboard_within_5_s() {
     let _flight = ONE_FLIGHT_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let bus = Bus::new("radiokill");
     let dir = scratch("radiokill");
-    let mut flight = RadioFlight::start(&bus, &dir, Link::InProcess(&[]));
     let node = node_with_prefix("radio-kill-test", Some(&bus.prefix)).unwrap();
+    let truth = open_subscriber::<SimTruth>(&node, "cf1").unwrap();
     let telemetry = open_subscriber::<VehicleTelemetry>(&node, "cf1").unwrap();
-    wait_airborne(&flight);
+    let mut flight = RadioFlight::start_mission(&bus, &dir, Link::InProcess(&[]), "hover-half-metre.toml");
+    let mut states = Vec::new();
+    record_truth(&truth, &mut states, |t| steady_at(t, 0.5));
     let flying = telemetry.latest().unwrap().unwrap();
-    assert!(flying.motor_pwm.iter().all(|&m| m > 20000), "motors running: {flying:?}");
     assert!(flying.link_quality == 1.0 && flying.link_latency_ms > 0.0, "link health measured: {flying:?}");
     flight.controller.0.kill().unwrap();
     let killed_ns = monotonic_now_ns();
-    std::thread::sleep(Duration::from_millis(400));
-    let motors = telemetry.latest().unwrap().unwrap().motor_pwm;
+    let kill_z = states.last().unwrap().position_m[2];
+    record_truth(&truth, &mut states, |t| t.last().is_some_and(|s| s.header.timestamp_ns > killed_ns + 6_000 * MS));
     let (uplink, bus) = flight.stop();
 
-    // The last setpoint was published before the kill; the next was due 5 ms later.
-    let expected_ns = killed_ns + 5 * MS;
-    let stop = uplink.iter().find(|r| r.packet == Uplink::Stop && r.arrived_ns > killed_ns).expect("a stop packet");
-    eprintln!("stop packet {:.1} ms after the setpoint due", (stop.arrived_ns as f64 - expected_ns as f64) / 1e6);
-    assert!(stop.arrived_ns <= expected_ns + 200 * MS, "stop after {} ms", (stop.arrived_ns - expected_ns) / MS);
-    let next = uplink.iter().skip_while(|r| r != &stop).nth(1).map(|r| r.packet);
-    assert_eq!(next, Some(Uplink::NotifySetpointStop(0)));
-    assert_eq!(motors, [0; 4], "the telemetry shows the motors stopped");
-    // Until then only fresh setpoints: the last one published before the kill, repeated up to 50 ms.
+    // The radio: notify_setpoint_stop, then the land, once the last setpoint aged past 50 ms.
+    let after_kill: Vec<&UplinkRecord> = uplink.iter().filter(|r| r.arrived_ns > killed_ns).collect();
+    let notify =
+        after_kill.iter().position(|r| r.packet == Uplink::NotifySetpointStop(0)).expect("notify_setpoint_stop");
+    let land = *after_kill[notify + 1];
+    let Uplink::Land { target_z_m, duration_s } = land.packet else { panic!("after the notify: {:?}", land.packet) };
+    eprintln!(
+        "land packet {:.1} ms after the kill: to z {target_z_m} m over {duration_s:.2} s (from {kill_z:.3} m)",
+        (land.arrived_ns - killed_ns) as f64 / 1e6
+    );
+    assert!(land.arrived_ns <= killed_ns + 200 * MS, "the land after {} ms", (land.arrived_ns - killed_ns) / MS);
+    let height = kill_z - f64::from(radio::service::LAND_TARGET_Z_M);
+    assert!(
+        target_z_m == radio::service::LAND_TARGET_Z_M && (f64::from(duration_s) - height / 0.2).abs() < 0.1,
+        "{:?}",
+        land.packet
+    );
+    let end_ns = killed_ns + 6_000 * MS;
+    let before_end = |r: &&&UplinkRecord| r.arrived_ns < end_ns;
+    assert!(!after_kill.iter().filter(before_end).any(|r| r.packet == Uplink::Stop), "no stop packet: the land flies");
+    // External poses keep going to the onboard estimator while it lands.
+    let poses: Vec<u64> = after_kill[notify..]
+        .iter()
+        .filter(|r| {
+            matches!(r.packet, Uplink::ExternalPose(..))
+                && r.arrived_ns < land.arrived_ns + (f64::from(duration_s) * 1e9) as u64
+        })
+        .map(|r| r.handed_ns)
+        .collect();
+    let pose_hz = rate_hz(&poses);
+    eprintln!("external poses during the land: {} at {pose_hz:.1} Hz", poses.len());
+    assert!((pose_hz - 120.0).abs() <= 5.0, "external poses at {pose_hz:.1} Hz during the land");
+    // Until the kill only fresh setpoints: the last one published before it, repeated up to 50 ms.
     let oldest = hand_off_ages_ns(&uplink, &bus).iter().map(|&(_, age)| age).max().unwrap();
     assert!(oldest <= MAX_AGE_NS, "a setpoint {} ms old was sent", oldest / MS);
     let last_handed = setpoints(&uplink).last().unwrap().0.handed_ns;
@@ -303,6 +360,34 @@ fn a_killed_controller_stops_the_motors_within_200_ms() {
         "setpoints went on {} ms after the kill",
         (last_handed - killed_ns) / MS
     );
+
+    // The vehicle, from the truth stream: down softly, motors off, within 5 s, never up.
+    let after: Vec<&SimTruth> =
+        states.iter().filter(|s| s.header.timestamp_ns > killed_ns && s.header.timestamp_ns <= end_ns).collect();
+    let down = |s: &&SimTruth| s.on_floor == 1 && s.motor_pwm == [0; 4];
+    let landed_at = after.iter().rposition(|s| !down(s)).map_or(0, |i| i + 1);
+    let landed = after.get(landed_at).expect("on the floor with the motors off by 6 s after the kill");
+    // Every arrival on the floor (a bounce is one more) and the speed just before it.
+    let touchdowns: Vec<(u64, f64)> = after
+        .windows(2)
+        .filter(|w| w[0].on_floor == 0 && w[1].on_floor == 1)
+        .map(|w| (w[1].header.timestamp_ns, w[0].velocity_mps[2].abs()))
+        .collect();
+    let (first_touch_ns, _) = *touchdowns.first().expect("it touched down");
+    let touchdown_speed = touchdowns.iter().map(|&(_, v)| v).fold(0.0, f64::max);
+    let highest = after.iter().map(|s| s.position_m[2]).fold(f64::MIN, f64::max);
+    let to_floor_s = (landed.header.timestamp_ns - killed_ns) as f64 / 1e9;
+    let touchdown_s = (first_touch_ns - killed_ns) as f64 / 1e9;
+    eprintln!(
+        "onboard land: first touchdown {touchdown_s:.2} s after the kill, {} touchdown(s), the fastest at \
+         {touchdown_speed:.3} m/s; on the floor with the motors off {to_floor_s:.2} s after the kill; highest \
+         {highest:.3} m ({:+.1} cm from {kill_z:.3} m)",
+        touchdowns.len(),
+        (highest - kill_z) * 100.0
+    );
+    assert!(to_floor_s <= 5.0, "on the floor with the motors off {to_floor_s:.2} s after the kill");
+    assert!(touchdown_speed < 0.5, "touched down at {touchdown_speed:.3} m/s");
+    assert!(highest - kill_z <= 0.05, "rose {:.1} cm", (highest - kill_z) * 100.0);
 }
 
 #[test]

@@ -29,6 +29,10 @@
 //! CRTP port 6, channel 1, `{u8 8, f32 x y z, f32 qx qy qz qw}`; the
 //! Crazyflie's world frame is the motion-capture frame with z up, so the bus
 //! ENU pose goes as it is, only the quaternion reordered from w, x, y, z.
+//!
+//! The onboard land (`HighLevelCommander::land(height, None, duration, None)`):
+//! CRTP port 8, channel 0, `{u8 8 (COMMAND_LAND_2), u8 group, f32 height,
+//! f32 yaw, u8 useCurrentYaw, f32 duration}`; the height is a world z, m.
 
 use ipc_types::{AttitudeSetpoint, Pose};
 
@@ -46,6 +50,12 @@ pub const LOCALIZATION_PORT: u8 = 6;
 pub const LOCALIZATION_GENERIC_CHANNEL: u8 = 1;
 /// Generic localization packet type of an external pose.
 pub const EXT_POSE_TYPE: u8 = 8;
+/// CRTP port of the high-level commander.
+pub const HIGH_LEVEL_COMMANDER_PORT: u8 = 8;
+/// The high-level commander's `land` command (COMMAND_LAND_2).
+pub const COMMAND_LAND: u8 = 8;
+/// Size of the `land` payload, bytes.
+pub const LAND_LEN: usize = 15;
 /// The firmware parameter that selects absolute yaw in the legacy setpoint (u8, 1 = angle).
 pub const ABSOLUTE_YAW_PARAM: &str = "flightmode.stabModeYaw";
 
@@ -180,6 +190,16 @@ pub fn decode_external_pose(data: &[u8]) -> Option<([f32; 3], [f32; 4])> {
     Some(([f(0), f(1), f(2)], [f(3), f(4), f(5), f(6)]))
 }
 
+/// Decode a high-level commander `land` payload into its target height (m,
+/// world z) and duration (s); `None` unless it is one.
+pub fn decode_land(data: &[u8]) -> Option<(f32, f32)> {
+    if data.len() != LAND_LEN || data[0] != COMMAND_LAND {
+        return None;
+    }
+    let f = |at: usize| f32::from_le_bytes([data[at], data[at + 1], data[at + 2], data[at + 3]]);
+    Some((f(2), f(11)))
+}
+
 /// Log values the other way: the firmware's `stabilizer.roll/pitch/yaw` (deg,
 /// pitch legacy-inverted) as bus ZYX Euler angles, rad.
 pub fn bus_euler_from_stabilizer(roll_deg: f32, pitch_deg: f32, yaw_deg: f32) -> [f32; 3] {
@@ -271,6 +291,19 @@ mod tests {
         assert_eq!(&bytes[25..29], &0.9f32.to_le_bytes());
         assert_eq!(decode_external_pose(&bytes), Some((pos, quat)));
         assert_eq!(decode_external_pose(&bytes[..28]), None);
+    }
+
+    #[test]
+    fn the_land_payload_gives_its_height_and_duration() {
+        let mut bytes = vec![8, 0];
+        bytes.extend_from_slice(&0.25f32.to_le_bytes());
+        bytes.extend_from_slice(&1.5f32.to_le_bytes());
+        bytes.push(1);
+        bytes.extend_from_slice(&2.5f32.to_le_bytes());
+        assert_eq!(decode_land(&bytes), Some((0.25, 2.5)));
+        assert_eq!(decode_land(&bytes[..14]), None);
+        bytes[0] = 7;
+        assert_eq!(decode_land(&bytes), None, "a take-off");
     }
 
     #[test]

@@ -2,9 +2,10 @@
 //! (a timeout around every connect-time wait) and looks at the bus every
 //! millisecond: each new `<vehicle>/setpoint` goes out at once as a legacy
 //! RPYT setpoint, the newest is repeated after 10 ms without a newer one (the thrust-unlock zero
-//! packet first, never a setpoint older than 50 ms: a stop setpoint and
-//! `notify_setpoint_stop` instead); every tracked `<vehicle>/pose` goes out
-//! as external pose; the log blocks become `<vehicle>/vehicle-telemetry`; an
+//! packet first, never a setpoint older than 50 ms: in flight
+//! `notify_setpoint_stop` and the onboard high-level commander's `land`
+//! instead, on the floor a stop setpoint and `notify_setpoint_stop`); every
+//! tracked `<vehicle>/pose` goes out as external pose, also while it lands; the log blocks become `<vehicle>/vehicle-telemetry`; an
 //! emergency-stop or disarm event stops the motors at once. While no log
 //! block comes down it hands nothing over; after 500 ms it takes the link
 //! for lost and reconnects (new log blocks, thrust unlocked again), sending
@@ -349,6 +350,7 @@ async fn session(
                         return Ok(lost(e));
                     }
                     counters.poses += 1;
+                    gate.pose_forwarded(pose);
                 }
                 if let Some(sp) = bus.setpoints.latest()? {
                     newest = Some(sp);
@@ -357,6 +359,11 @@ async fn session(
                 match decision {
                     Outgoing::Stop => tracing::warn!(
                         "setpoints stopped (none newer than 50 ms): stop setpoint and notify_setpoint_stop sent"
+                    ),
+                    Outgoing::Land(plan) => tracing::warn!(
+                        duration_s = plan.duration_s,
+                        "setpoints stopped in flight (none newer than 50 ms): notify_setpoint_stop and the \
+                         high-level commander's land sent; external poses go on"
                     ),
                     Outgoing::UnlockThen(_) => tracing::info!("setpoints arrived: thrust unlocked, streaming them"),
                     _ => {}

@@ -1,6 +1,8 @@
 //! What the `radio` process does with a connected Crazyflie, without the bus:
-//! the setpoint gate (a pure state machine fed by timestamps), connecting
-//! with a timeout around every wait, the log blocks, and turning log data into
+//! the setpoint gate (a pure state machine fed by timestamps: stale
+//! setpoints in flight hand the vehicle to its onboard high-level
+//! commander's `land`, on the floor they stop it), connecting with a timeout
+//! around every wait, the log blocks, and turning log data into
 //! [`VehicleTelemetry`].
 
 use std::future::Future;
@@ -8,8 +10,10 @@ use std::time::Duration;
 
 use crazyflie_lib::subsystems::log::{LogData, LogPeriod};
 use crazyflie_lib::{Crazyflie, NoTocCache, Value};
-use ipc_types::{AttitudeSetpoint, SampleHeader, VehicleTelemetry};
+use ipc_types::{AttitudeSetpoint, Pose, SampleHeader, VehicleTelemetry};
 use tokio::sync::mpsc;
+
+use sim_plant::onboard_land::{DESCENT_SPEED_MPS, MIN_DURATION_S};
 
 use crate::convert::{bus_euler_from_stabilizer, rpyt_from_setpoint, Rpyt, ABSOLUTE_YAW_PARAM};
 
@@ -24,6 +28,18 @@ pub const MAX_POSE_AGE_NS: u64 = 250_000_000;
 /// new setpoint waits at most 1 ms for the link, so the link carries the
 /// controller's 200 Hz.
 pub const POLL_RATE_HZ: f64 = 1000.0;
+/// The high-level commander's `land` aims here, m, world z: 5 cm into the
+/// floor of the motion-capture frame (Motive's ground plane), so the plan
+/// reaches the floor still descending and the position controller holds the
+/// vehicle down against the ground effect until the plan ends and the
+/// motors stop. Aimed at the floor itself, the plan's last centimetres lift
+/// the vehicle again in ground effect and it drops from 2 cm at the end
+/// (0.62 m/s from 0.52 m in lockstep on the ground-effect plant; 0.27 m/s
+/// aimed 5 cm in).
+pub const LAND_TARGET_Z_M: f32 = -0.05;
+/// The high-level commander's parameter that, in firmwares that have it,
+/// must be 1 for its `land` to be flown.
+pub const HIGH_LEVEL_COMMANDER_PARAM: &str = "commander.enHighLevel";
 /// With nothing newer from the controller for this long, the newest (still
 /// fresh) setpoint is sent again, ns: two controller periods, so a late
 /// controller tick does not add a packet.
@@ -91,8 +107,31 @@ pub enum Outgoing {
     Setpoint(Rpyt),
     /// Setpoints stopped: a stop setpoint and `notify_setpoint_stop`.
     Stop,
+    /// Setpoints stopped in flight: `notify_setpoint_stop` (the onboard
+    /// high-level commander may take over), then its `land`.
+    Land(LandPlan),
     /// Nothing.
     Nothing,
+}
+
+/// The high-level commander's `land` the radio sends when the setpoints stop in flight.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LandPlan {
+    /// Where it lands, m, world z ([`LAND_TARGET_Z_M`]).
+    pub target_z_m: f32,
+    /// How long it takes, s: the last known height above the target at
+    /// [`DESCENT_SPEED_MPS`] (0.2 m/s), at least [`MIN_DURATION_S`] (1 s).
+    pub duration_s: f32,
+}
+
+impl LandPlan {
+    /// A land to [`LAND_TARGET_Z_M`] from `z_m` (m, world z), planned as the
+    /// simulated Crazyflies plan a land they start themselves.
+    pub fn from_height(z_m: f64) -> Self {
+        let height_m = (z_m - f64::from(LAND_TARGET_Z_M)).max(0.0);
+        let duration_s = (height_m / DESCENT_SPEED_MPS).max(MIN_DURATION_S);
+        Self { target_z_m: LAND_TARGET_Z_M, duration_s: duration_s as f32 }
+    }
 }
 
 /// Whether `setpoint` may still be flown at `now_ns`: computed at most
@@ -106,8 +145,12 @@ fn is_fresh(setpoint: &AttitudeSetpoint, now_ns: u64) -> bool {
 }
 
 /// Decides at each poll what goes to the Crazyflie, from the newest bus
-/// setpoint and the time: a new setpoint at once, the same one again after
-/// [`REPEAT_AFTER_NS`], never one older than [`MAX_SETPOINT_AGE_NS`].
+/// setpoint, the newest pose forwarded and the time: a new setpoint at once,
+/// the same one again after [`REPEAT_AFTER_NS`], never one older than
+/// [`MAX_SETPOINT_AGE_NS`]. When they go stale, a vehicle that was flying
+/// (thrust above 0) and has a pose at most [`MAX_POSE_AGE_NS`] old lands
+/// onboard ([`Outgoing::Land`], while the poses keep going to its
+/// estimator); otherwise the motors stop ([`Outgoing::Stop`]).
 #[derive(Debug, Clone, Default)]
 pub struct SetpointGate {
     unlocked: bool,
@@ -115,6 +158,10 @@ pub struct SetpointGate {
     emergency: bool,
     /// Timestamp of the bus setpoint last sent, and when it was sent, ns.
     last_sent: Option<(u64, u64)>,
+    /// Whether the last setpoint sent had thrust above 0.
+    flying: bool,
+    /// The newest pose forwarded: its capture time, ns, and height, m, world z.
+    last_pose: Option<(u64, f64)>,
 }
 
 impl SetpointGate {
@@ -132,24 +179,36 @@ impl SetpointGate {
                 let due = self.last_sent.is_none_or(|(sent_stamp, sent_at)| {
                     sent_stamp != stamp || now_ns.saturating_sub(sent_at) >= REPEAT_AFTER_NS
                 });
-                if !std::mem::replace(&mut self.unlocked, true) {
+                let first = !std::mem::replace(&mut self.unlocked, true);
+                if first || due {
                     self.last_sent = Some((stamp, now_ns));
-                    Outgoing::UnlockThen(rpyt)
-                } else if due {
-                    self.last_sent = Some((stamp, now_ns));
-                    Outgoing::Setpoint(rpyt)
-                } else {
-                    Outgoing::Nothing
+                    self.flying = rpyt.thrust > 0;
+                }
+                match (first, due) {
+                    (true, _) => Outgoing::UnlockThen(rpyt),
+                    (false, true) => Outgoing::Setpoint(rpyt),
+                    (false, false) => Outgoing::Nothing,
                 }
             }
             None if std::mem::take(&mut self.streaming) => {
                 // notify_setpoint_stop drops the commander to priority DISABLE, which
                 // locks the legacy thrust again (crtp_commander_rpyt.c): unlock on resuming.
                 self.unlocked = false;
-                Outgoing::Stop
+                let was_flying = std::mem::take(&mut self.flying);
+                let pose = self.last_pose.filter(|&(at, _)| now_ns.saturating_sub(at) <= MAX_POSE_AGE_NS);
+                match pose {
+                    Some((_, z_m)) if was_flying => Outgoing::Land(LandPlan::from_height(z_m)),
+                    _ => Outgoing::Stop,
+                }
             }
             None => Outgoing::Nothing,
         }
+    }
+
+    /// A tracked pose went to the Crazyflie as external pose: the height a
+    /// land would start from.
+    pub fn pose_forwarded(&mut self, pose: &Pose) {
+        self.last_pose = Some((pose.header.timestamp_ns, pose.position_m[2]));
     }
 
     /// A new connection: the firmware may have locked the thrust (watchdog,
@@ -281,8 +340,10 @@ pub struct LogSample {
     pub data: LogData,
 }
 
-/// Select absolute-yaw mode, read the firmware version, and start the two
-/// log blocks at `period_ms` (10 ms = 100 Hz); their samples go to the returned channel.
+/// Select absolute-yaw mode, enable the high-level commander (in firmwares
+/// where it is a parameter; newer ones always run it), read the firmware
+/// version, and start the two log blocks at `period_ms` (10 ms = 100 Hz);
+/// their samples go to the returned channel.
 pub async fn configure(
     cf: &Crazyflie,
     period_ms: u64,
@@ -290,6 +351,9 @@ pub async fn configure(
 ) -> Result<(VehicleInfo, mpsc::UnboundedReceiver<LogSample>), RadioError> {
     let firmware = within("reading the firmware version", timeout, cf.platform.firmware_version()).await?;
     within("setting absolute-yaw mode", timeout, cf.param.set(ABSOLUTE_YAW_PARAM, 1u8)).await?;
+    if cf.param.names().iter().any(|name| name == HIGH_LEVEL_COMMANDER_PARAM) {
+        within("enabling the high-level commander", timeout, cf.param.set(HIGH_LEVEL_COMMANDER_PARAM, 1u8)).await?;
+    }
     let (tx, rx) = mpsc::unbounded_channel();
     for (index, names) in [BLOCK_ATTITUDE, BLOCK_POWER].iter().enumerate() {
         let mut block = within("creating a log block", timeout, cf.log.create_block()).await?;
@@ -395,6 +459,10 @@ pub async fn send(cf: &Crazyflie, decision: Outgoing) -> Result<(), crazyflie_li
         }
         Outgoing::Setpoint(r) => rpyt(r).await,
         Outgoing::Stop => stop(cf).await,
+        Outgoing::Land(plan) => {
+            cf.commander.notify_setpoint_stop(0).await?;
+            cf.high_level_commander.land(plan.target_z_m, None, plan.duration_s, None).await
+        }
         Outgoing::Nothing => Ok(()),
     }
 }
@@ -436,6 +504,80 @@ mod tests {
             matches!(gate.tick(201 * ms, Some(&again)), Outgoing::UnlockThen(_)),
             "the stop locked the thrust again"
         );
+    }
+
+    fn pose_at(t_ns: u64, z_m: f64) -> Pose {
+        Pose::new(SampleHeader::new(t_ns, 0), [0.1, -0.2, z_m], [1.0, 0.0, 0.0, 0.0], 1, true, 0.004)
+    }
+
+    /// A gate streaming `thrust` from 0 to 100 ms (a setpoint and a pose at
+    /// `z_m` every 5 ms, the last at 100 ms), ticked every millisecond.
+    fn streamed(thrust: f32, z_m: f64) -> (SetpointGate, AttitudeSetpoint) {
+        let ms = 1_000_000;
+        let mut gate = SetpointGate::default();
+        let mut last = setpoint(0, thrust);
+        for t in 0..=100 {
+            if t % 5 == 0 {
+                last = setpoint(t * ms, thrust);
+                gate.pose_forwarded(&pose_at(t * ms, z_m));
+            }
+            assert_ne!(gate.tick(t * ms, Some(&last)), Outgoing::Stop, "{t} ms");
+        }
+        (gate, last)
+    }
+
+    #[test]
+    fn setpoints_stopping_in_flight_hand_the_vehicle_to_the_onboard_land_from_its_last_height() {
+        let ms = 1_000_000;
+        let (mut gate, last) = streamed(40000.0, 0.5);
+        // Poses go on (the radio keeps forwarding them), setpoints do not.
+        gate.pose_forwarded(&pose_at(140 * ms, 0.5));
+        assert!(matches!(gate.tick(150 * ms, Some(&last)), Outgoing::Setpoint(_)), "still fresh at 50 ms");
+        let land = gate.tick(150 * ms + 1, Some(&last));
+        assert_eq!(land, Outgoing::Land(LandPlan { target_z_m: -0.05, duration_s: 2.75 }), "0.55 m at 0.2 m/s");
+        for t in 151..1000 {
+            assert_eq!(gate.tick(t * ms, Some(&last)), Outgoing::Nothing, "once, then the land flies ({t} ms)");
+        }
+        let again = setpoint(1000 * ms, 30000.0);
+        assert!(
+            matches!(gate.tick(1000 * ms, Some(&again)), Outgoing::UnlockThen(r) if r.thrust == 30000),
+            "a controller back takes over again, after the thrust unlock"
+        );
+    }
+
+    #[test]
+    fn a_land_from_near_the_floor_takes_at_least_1_s() {
+        assert_eq!(LandPlan::from_height(0.03), LandPlan { target_z_m: -0.05, duration_s: 1.0 });
+        assert_eq!(LandPlan::from_height(-0.1).duration_s, 1.0, "below the target");
+        assert_eq!(LandPlan::from_height(0.95).duration_s, 5.0);
+    }
+
+    #[test]
+    fn setpoints_stopping_on_the_floor_or_without_a_recent_pose_stop_the_motors() {
+        let ms = 1_000_000;
+        let (mut idle, last) = streamed(0.0, 0.0);
+        assert_eq!(idle.tick(150 * ms + 1, Some(&last)), Outgoing::Stop, "thrust 0: not flying");
+        // Flying, but the last pose forwarded is 251 ms old: nothing for the onboard estimator to land on.
+        let (mut blind, _) = streamed(40000.0, 0.5);
+        let stale_at = 100 * ms + MAX_POSE_AGE_NS + 1;
+        let fresh = AttitudeSetpoint { pose_timestamp_ns: 0, ..setpoint(stale_at - 10 * ms, 40000.0) };
+        assert!(matches!(blind.tick(stale_at - 10 * ms, Some(&fresh)), Outgoing::Setpoint(_)));
+        assert_eq!(blind.tick(stale_at - 10 * ms + MAX_SETPOINT_AGE_NS + 1, Some(&fresh)), Outgoing::Stop);
+        // No pose ever.
+        let mut gate = SetpointGate::default();
+        let sp = setpoint(0, 40000.0);
+        gate.tick(0, Some(&sp));
+        assert_eq!(gate.tick(MAX_SETPOINT_AGE_NS + 1, Some(&sp)), Outgoing::Stop);
+    }
+
+    #[test]
+    fn an_emergency_stop_wins_over_the_onboard_land() {
+        let ms = 1_000_000;
+        let (mut gate, last) = streamed(40000.0, 0.5);
+        gate.emergency_stop();
+        for t in 101..400 {
+            assert_eq!(gate.tick(t * ms, Some(&last)), Outgoing::Nothing, "{t} ms");
+        }
     }
 
     #[test]

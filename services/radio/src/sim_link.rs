@@ -12,7 +12,10 @@
 //! `notify_setpoint_stop`, below 1000 is 0,
 //! cap 60000, pitch legacy-inverted, yaw absolute or an inverted rate after
 //! `flightmode.stabModeYaw`), the commander watchdog (level after 500 ms,
-//! stop after 2 s), stop and notify-stop packets, external poses, supervisor
+//! stop after 2 s), stop and notify-stop packets, external poses, the
+//! high-level commander's `land` (flown by `sim_plant::onboard_land` on the
+//! motion capture while external poses arrive, motors off at its end; a
+//! legacy or stop setpoint ends it, an emergency stop wins), supervisor
 //! and localization emergency stops, parameter writes, and streams the log
 //! blocks it is asked for. Its motion capture goes out as NatNet frames
 //! (with any injected fault) and, when tapped, its true state is queued for
@@ -39,11 +42,14 @@ use sim_plant::commander_watchdog::{CommanderWatchdog, MOTORS_OFF};
 use sim_plant::lockstep::{steps_per_sample, Simulation, Start};
 use sim_plant::mocap_fault::MocapFault;
 use sim_plant::natnet_encode::NatNetEncoder;
+use sim_plant::onboard_land::OnboardLand;
 use sim_plant::plant_file::PlantConfig;
 use sim_plant::truth::truth;
 use tokio::sync::mpsc;
 
-use crate::convert::{decode_external_pose, legacy_thrust, LegacyPacket};
+use crate::convert::{
+    decode_external_pose, decode_land, legacy_thrust, LegacyPacket, COMMAND_LAND, HIGH_LEVEL_COMMANDER_PORT,
+};
 use crate::link_status::LinkStatus;
 
 const PARAM_PORT: u8 = 2;
@@ -87,8 +93,15 @@ const LOG_TOC: [(&str, &str, u8); 12] = [
 ];
 
 /// The parameter table of contents: (group, name), all writable u8.
-const PARAM_TOC: [(&str, &str); 3] =
-    [("flightmode", "stabModeYaw"), ("stabilizer", "controller"), ("stabilizer", "stop")];
+/// `commander.enHighLevel` is kept as the firmware keeps it, deprecated and
+/// without effect: since the push-based high-level commander
+/// (crazyflie-firmware #903, deprecated in #1230) it always runs.
+const PARAM_TOC: [(&str, &str); 4] =
+    [("flightmode", "stabModeYaw"), ("stabilizer", "controller"), ("stabilizer", "stop"), ("commander", "enHighLevel")];
+
+/// The onboard estimate follows the motion capture while external poses
+/// come at most this far apart (the radio forwards them at 120 Hz).
+const EXTERNAL_POSE_TIMEOUT: Duration = Duration::from_millis(50);
 
 /// The simulated motion capture: NatNet frames over UDP, like Motive (as the `sim-plant` process serves them).
 pub struct NatNetOut {
@@ -135,6 +148,13 @@ pub enum Uplink {
     Stop,
     /// `notify_setpoint_stop` with its remain-valid time, ms.
     NotifySetpointStop(u32),
+    /// The high-level commander's `land` (port 8, COMMAND_LAND_2).
+    Land {
+        /// Where it lands, m, world z.
+        target_z_m: f32,
+        /// How long it takes, s.
+        duration_s: f32,
+    },
     /// A supervisor or localization emergency stop.
     EmergencyStop,
     /// A parameter write: TOC id and value bytes.
@@ -187,6 +207,10 @@ struct State {
     command: AttitudeCommand,
     held_yaw_rad: f32,
     last_setpoint: Option<Instant>,
+    /// The high-level commander's land, flown once a `land` arrived.
+    lander: OnboardLand,
+    /// When the newest external pose arrived.
+    last_external_pose: Option<Instant>,
     blocks: BTreeMap<u8, LogBlock>,
     /// The newest [`KEPT_UPLINK`] packets received.
     received: VecDeque<Received>,
@@ -360,6 +384,8 @@ impl SimCrazyflie {
             command: AttitudeCommand { euler: [0.0; 3], thrust_pwm: 0.0 },
             held_yaw_rad: 0.0,
             last_setpoint: None,
+            lander: OnboardLand::new(plant.vehicle.hover_pwm(), plant.floor_z_m),
+            last_external_pose: None,
             blocks: BTreeMap::new(),
             received: VecDeque::new(),
             uplink_log: None,
@@ -404,8 +430,12 @@ fn run_physics(vehicle: std::sync::Weak<Shared>) {
             let due = (now - s.start).as_nanos() as u64 * u64::from(s.physics_hz) / 1_000_000_000;
             let command = s.commanded(now);
             s.sim.set_command(command);
+            let estimating = s.last_external_pose.is_some_and(|at| now - at <= EXTERNAL_POSE_TIMEOUT);
             while s.steps < due {
                 let frame = s.sim.step();
+                if let (Some(frame), true) = (frame, estimating) {
+                    s.lander.observe(&frame);
+                }
                 if let (Some(frame), Some(natnet)) = (frame, s.natnet.as_mut()) {
                     natnet.send(&frame);
                 }
@@ -447,9 +477,17 @@ impl State {
         tap.sequence += 1;
     }
 
-    /// What the firmware flies now: the newest setpoint through the thrust
-    /// lock, the emergency stop and the commander watchdog.
+    /// What the firmware flies now: nothing after an emergency stop; the
+    /// high-level commander's land once one arrived (its own setpoints, so
+    /// no watchdog); else the newest setpoint through the thrust lock and
+    /// the commander watchdog.
     fn commanded(&mut self, now: Instant) -> AttitudeCommand {
+        if self.emergency {
+            return MOTORS_OFF;
+        }
+        if self.lander.engaged() {
+            return self.lander.command(self.sim.time_s());
+        }
         let Some(last) = self.last_setpoint else { return MOTORS_OFF };
         let watched = self.watchdog.apply(self.command, (now - last).as_nanos() as u64);
         if self.emergency || self.thrust_locked {
@@ -482,6 +520,8 @@ impl State {
     }
 
     fn on_setpoint(&mut self, packet: LegacyPacket, now: Instant) {
+        // A CRTP setpoint has a higher priority than the high-level commander's.
+        self.lander.disengage();
         // crtp_commander_rpyt.c: only a raw thrust of exactly 0 unlocks.
         let thrust = legacy_thrust(f32::from(packet.thrust));
         if packet.thrust == 0 {
@@ -507,6 +547,7 @@ impl State {
     }
 
     fn stop_setpoint(&mut self, now: Instant) {
+        self.lander.disengage();
         self.command = AttitudeCommand { euler: [0.0; 3], thrust_pwm: 0.0 };
         self.last_setpoint = Some(now);
     }
@@ -689,7 +730,15 @@ impl Shared {
             }
             (LOCALIZATION_PORT, 1, Some(8)) => {
                 if let Some((pos, quat)) = decode_external_pose(&data) {
+                    s.last_external_pose = Some(now);
                     record(&mut s, Uplink::ExternalPose(pos, quat));
+                }
+            }
+            (HIGH_LEVEL_COMMANDER_PORT, 0, Some(COMMAND_LAND)) => {
+                if let Some((target_z_m, duration_s)) = decode_land(&data) {
+                    let time_s = s.sim.time_s();
+                    s.lander.engage_to(time_s, target_z_m.into(), Some(duration_s.into()));
+                    record(&mut s, Uplink::Land { target_z_m, duration_s });
                 }
             }
             (LOCALIZATION_PORT, 1, Some(3)) | (SUPERVISOR_PORT, 1, Some(3)) => {

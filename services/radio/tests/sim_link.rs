@@ -1,14 +1,15 @@
 //! The radio path through the real crazyflie-lib code against the link-level
 //! simulated Crazyflie: connect, absolute-yaw mode, log blocks, the 200 Hz
 //! setpoint stream (unlock first, layout and signs), external poses at the
-//! mocap rate, stop packets, emergency stop.
+//! mocap rate, stop packets, emergency stop, the high-level commander's land
+//! (decoded, flown, ended by a setpoint, beaten by an emergency stop).
 
 use std::time::{Duration, Instant};
 
 use crazyflie_link::Connection;
 use ipc_types::{monotonic_now_ns, AttitudeSetpoint, Pose, SampleHeader};
 use radio::convert::{external_pose_args, LegacyPacket};
-use radio::service::{self, SetpointGate, TelemetryAssembler};
+use radio::service::{self, LandPlan, Outgoing, SetpointGate, TelemetryAssembler};
 use radio::sim_link::{SimCrazyflie, SimHandle, Uplink};
 use sim_plant::plant_file::PlantConfig;
 
@@ -214,4 +215,79 @@ fn the_tapped_truth_comes_at_its_rate_stamped_by_simulated_time() {
     }
     assert!(truth.iter().all(|t| t.on_floor == 1 && t.motor_pwm == [0; 4]), "resting, motors off");
     assert!(handle.take_truth().len() < truth.len(), "a take empties the queue");
+}
+
+/// Sends the simulated vehicle's own position as external pose every 10 ms for `span`.
+async fn forward_poses(cf: &crazyflie_lib::Crazyflie, sim: &SimHandle, span: Duration) {
+    let end = Instant::now() + span;
+    while Instant::now() < end {
+        let [x, y, z] = sim.position_m().map(|v| v as f32);
+        cf.localization.external_pose.send_external_pose([x, y, z], [0.0, 0.0, 0.0, 1.0]).await.unwrap();
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+}
+
+/// Forwards poses until `time_s` of simulated time: the physics follows the
+/// wall clock, a debug build on a loaded machine only roughly.
+async fn fly_until(cf: &crazyflie_lib::Crazyflie, sim: &SimHandle, time_s: f64) {
+    while sim.time_s() < time_s {
+        forward_poses(cf, sim, Duration::from_millis(10)).await;
+    }
+}
+
+/// Connected, configured, and climbing at a little above hover thrust for 0.6 s with external poses.
+async fn airborne() -> (crazyflie_lib::Crazyflie, SimHandle) {
+    let (cf, sim) = connected().await;
+    let _logs = service::configure(&cf, 10, TIMEOUT).await.expect("configure");
+    let climb = (PlantConfig::thesis_default().vehicle.hover_pwm() + 3000.0) as u16;
+    cf.commander.setpoint_rpyt(0.0, 0.0, 0.0, 0).await.unwrap();
+    for _ in 0..60 {
+        cf.commander.setpoint_rpyt(0.0, 0.0, 0.0, climb).await.unwrap();
+        forward_poses(&cf, &sim, Duration::from_millis(10)).await;
+    }
+    assert!(sim.position_m()[2] > 0.01 && sim.motor_command().iter().all(|&m| m > 0), "{:?}", sim.position_m());
+    (cf, sim)
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_high_level_commanders_land_flies_down_and_stops_the_motors_at_its_end() {
+    let (cf, sim) = airborne().await;
+    assert!(sim.uplink().iter().any(|r| r.packet == Uplink::ParamWrite(3, 1)), "commander.enHighLevel set to 1");
+    let start_z = sim.position_m()[2];
+    let plan = LandPlan::from_height(start_z);
+    let height = start_z - f64::from(service::LAND_TARGET_Z_M);
+    assert!(plan.duration_s >= 1.0 && (plan.duration_s - (height / 0.2) as f32).abs() < 1e-3, "{plan:?}");
+    let sent_s = sim.time_s();
+    service::send(&cf, Outgoing::Land(plan)).await.unwrap();
+    fly_until(&cf, &sim, sent_s + f64::from(plan.duration_s) / 2.0).await;
+    let half_way = sim.position_m()[2];
+    assert!(sim.motor_command().iter().all(|&m| m > 0), "landing, the motors run");
+    assert!(half_way < start_z, "coming down: {half_way:.3} m from {start_z:.3} m");
+    fly_until(&cf, &sim, sent_s + f64::from(plan.duration_s) + 0.05).await;
+    assert_eq!(sim.motor_command(), [0; 4], "the land's end stops the motors");
+    assert!(sim.position_m()[2] < 0.02, "on the floor (resting 15 mm up): {:?}", sim.position_m());
+    let packets: Vec<Uplink> =
+        sim.uplink().iter().map(|r| r.packet).filter(|p| !matches!(p, Uplink::ExternalPose(..))).collect();
+    let tail = &packets[packets.len() - 2..];
+    let land = Uplink::Land { target_z_m: plan.target_z_m, duration_s: plan.duration_s };
+    assert_eq!(tail, [Uplink::NotifySetpointStop(0), land], "the lib's bytes decode to what was sent");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_legacy_setpoint_ends_the_land_and_an_emergency_stop_wins_over_it() {
+    let (cf, sim) = airborne().await;
+    service::send(&cf, Outgoing::Land(LandPlan { target_z_m: 0.0, duration_s: 3.0 })).await.unwrap();
+    forward_poses(&cf, &sim, Duration::from_millis(100)).await;
+    assert!(sim.motor_command().iter().all(|&m| m > 0), "landing");
+    // The land locked the legacy thrust (notify_setpoint_stop): a setpoint now ends the land, motors off.
+    cf.commander.setpoint_rpyt(0.0, 0.0, 0.0, 40000).await.unwrap();
+    forward_poses(&cf, &sim, Duration::from_millis(20)).await;
+    assert_eq!(sim.motor_command(), [0; 4], "the CRTP setpoint took over, its thrust still locked");
+
+    let (cf, sim) = airborne().await;
+    service::send(&cf, Outgoing::Land(LandPlan { target_z_m: 0.0, duration_s: 3.0 })).await.unwrap();
+    forward_poses(&cf, &sim, Duration::from_millis(100)).await;
+    cf.supervisor.send_emergency_stop().await.unwrap();
+    forward_poses(&cf, &sim, Duration::from_millis(20)).await;
+    assert_eq!(sim.motor_command(), [0; 4], "the emergency stop wins over the land");
 }
