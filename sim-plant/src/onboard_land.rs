@@ -94,10 +94,17 @@ fn septic(tau: f64, duration_s: f64) -> (f64, f64) {
     (s, ds)
 }
 
+/// How far below the floor [`OnboardLand::engage`] aims, m, as the radio's
+/// `land` command does: aimed at the floor itself, the ground-effect cushion
+/// held the vehicle 2 cm up until the planned end cut the motors, and it
+/// dropped onto the floor at 0.6 m/s (a multi-process flight of the sim-plant
+/// profile).
+pub const AIM_INTO_FLOOR_M: f64 = 0.05;
+
 impl OnboardLand {
     /// A lander for a vehicle hovering at `hover_pwm` (counts) over a floor at
-    /// `floor_z_m` (m, world z; the land aims at the floor itself, so the
-    /// vehicle is resting before the planned end).
+    /// `floor_z_m` (m, world z; [`Self::engage`] aims [`AIM_INTO_FLOOR_M`]
+    /// below it, so the vehicle is resting before the planned end).
     pub fn new(hover_pwm: f64, floor_z_m: f64) -> Self {
         Self { hover_pwm, floor_z_m, estimate: None, landing: None }
     }
@@ -129,7 +136,7 @@ impl OnboardLand {
     /// unless one is under way; with no pose yet there is nothing to land
     /// on and [`Self::command`] stops the motors.
     pub fn engage(&mut self, time_s: f64) {
-        self.engage_to(time_s, self.floor_z_m, None);
+        self.engage_to(time_s, self.floor_z_m - AIM_INTO_FLOOR_M, None);
     }
 
     /// Starts a land at `time_s` to `target_z_m` (m, world z) over
