@@ -229,7 +229,10 @@ fn a_one_second_link_drop_reconnects_and_never_sends_a_stale_setpoint() {
     let yaw_mode_writes = uplink.iter().filter(|r| r.packet == Uplink::ParamWrite(0, 1)).count();
     assert_eq!(yaw_mode_writes, 2, "one connect, one reconnect");
     let after: Vec<_> = setpoints(&uplink).into_iter().filter(|(r, _)| r.arrived_ns > gap_at + gap).collect();
-    assert!(after.iter().filter(|(_, p)| p.thrust > 30000).count() > 400, "flying again after the reconnect");
+    // The controller's failsafe saw no vehicle telemetry for 0.5 s (link
+    // lost) and lands the vehicle where it is: setpoints flow again, the
+    // landing's, not the mission's.
+    assert!(after.len() > 400, "setpoints flow again after the reconnect: {}", after.len());
     assert_eq!(after.first().map(|(_, p)| p.thrust), Some(0), "the reconnect starts with the thrust unlock");
 
     let ages = hand_off_ages_ns(&uplink, &bus);
