@@ -121,9 +121,10 @@ impl BlindDescent {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
+    /// The parameters the crate's tests plan with.
     pub(crate) const PARAMS: BlindDescentParams = BlindDescentParams {
         speed_m_s: 0.25,
         accelerate_deficit: 0.05,

@@ -206,7 +206,6 @@ impl Supervisor {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::BlindDescentParams;
 
     const MS: u64 = 1_000_000;
 
@@ -219,15 +218,7 @@ mod tests {
             command_land_after_s: 0.75,
             heartbeat_timeout_s: 0.5,
             battery_land_v: 3.1,
-            blind_descent: BlindDescentParams {
-                speed_m_s: 0.25,
-                accelerate_deficit: 0.05,
-                coast_deficit: 0.005,
-                ramp_lead_s: 0.3,
-                ramp_s: 1.0,
-                ramp_end_fraction: 0.5,
-                settle_s: 0.5,
-            },
+            blind_descent: crate::blind_descent::tests::PARAMS,
         }
     }
 

@@ -414,6 +414,7 @@ duration_s = 15.0
                 "box.toml",
                 "ground-effect-cycles.toml",
                 "ground-effect-short.toml",
+                "hover-half-metre.toml",
                 "model-lab-excitation.toml",
                 "model-lab-hover.toml"
             ]
