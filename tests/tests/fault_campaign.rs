@@ -36,6 +36,15 @@ const NATNET_FAULT_AT_S: f64 = 12.0;
 /// 1 cm of the command, under 2 cm/s) for this long, s.
 const STEADY_FOR_S: f64 = 1.0;
 
+/// Which process simulates the vehicle: both speak the same streams.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Link {
+    /// The `sim-plant` profile: the plant process.
+    SimPlant,
+    /// `radio = "sim://"`: the radio process flying its link-level simulated Crazyflie.
+    Radio,
+}
+
 /// How a fault is injected.
 #[derive(Debug, Clone, Copy)]
 enum Fault {
@@ -124,7 +133,7 @@ struct Outcome {
 
 /// Flies a hover at `height_m` with the sim-plant profile's processes and
 /// injects `fault` at [`FAULT_AT_S`]; records until `watch_s` after it.
-fn fly(name: &str, height_m: f64, fault: Fault, watch_s: f64) -> Outcome {
+fn fly(name: &str, link: Link, height_m: f64, fault: Fault, watch_s: f64) -> Outcome {
     let _one = ONE_FLIGHT_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let bus = Bus::new(name);
     let dir = scratch(name);
@@ -138,7 +147,14 @@ fn fly(name: &str, height_m: f64, fault: Fault, watch_s: f64) -> Outcome {
     let collector = collect(bus.prefix.clone(), stop.clone());
     std::thread::sleep(Duration::from_millis(200));
 
-    let mut sim = bus.command("sim-plant");
+    let mut sim = match link {
+        Link::SimPlant => bus.command("sim-plant"),
+        Link::Radio => {
+            let mut radio = bus.command("radio");
+            radio.args(["--uri", "sim://", "--rigid-body-id", "1"]);
+            radio
+        }
+    };
     sim.arg("--plant").arg(&plant).args(["--natnet-target", &listen]);
     if let Fault::Natnet(kind, for_s) = fault {
         sim.args(["--mocap-fault", kind, "--mocap-fault-at-s", &NATNET_FAULT_AT_S.to_string()]);
@@ -156,7 +172,7 @@ fn fly(name: &str, height_m: f64, fault: Fault, watch_s: f64) -> Outcome {
     let controller = Running::spawn(&mut controller);
     let waypointer = Running::spawn(bus.command("waypointer").arg("--mission").arg(hover_mission(&dir, height_m)));
     let mut processes =
-        [("sim-plant", plant_process), ("mocap", mocap), ("controller", controller), ("waypointer", waypointer)];
+        [("link", plant_process), ("mocap", mocap), ("controller", controller), ("waypointer", waypointer)];
 
     let ground_z = {
         let plant = sim_plant::plant_file::PlantConfig::load(&plant).unwrap();
@@ -318,7 +334,19 @@ enum Touchdown {
 /// floor with motors off within `safe_within_s` of the fault, and (where
 /// `touchdown` says so) a touchdown slower than 0.5 m/s.
 fn fly_and_judge(name: &str, height_m: f64, fault: Fault, safe_within_s: f64, touchdown: Touchdown) -> Judgement {
-    let outcome = fly(name, height_m, fault, safe_within_s + 2.0);
+    fly_and_judge_over(Link::SimPlant, name, height_m, fault, safe_within_s, touchdown)
+}
+
+/// [`fly_and_judge`] with the vehicle simulated by `link`.
+fn fly_and_judge_over(
+    link: Link,
+    name: &str,
+    height_m: f64,
+    fault: Fault,
+    safe_within_s: f64,
+    touchdown: Touchdown,
+) -> Judgement {
+    let outcome = fly(name, link, height_m, fault, safe_within_s + 2.0);
     let j = judge(&outcome);
     if std::env::var_os("FAULT_TRACE").is_some() {
         let r = &outcome.record;
@@ -366,8 +394,13 @@ fn fly_and_judge(name: &str, height_m: f64, fault: Fault, safe_within_s: f64, to
 /// A motion-capture fault: safe within 5 s, by a blind descent, the
 /// adaptation frozen at once and unmoved while frozen.
 fn assert_mocap_fault_is_safe(name: &str, height_m: f64, fault: Fault) {
+    assert_mocap_fault_is_safe_over(Link::SimPlant, name, height_m, fault);
+}
+
+/// [`assert_mocap_fault_is_safe`] with the vehicle simulated by `link`.
+fn assert_mocap_fault_is_safe_over(link: Link, name: &str, height_m: f64, fault: Fault) {
     let touchdown = if height_m > 0.1 { Touchdown::Reported } else { Touchdown::Gentle };
-    let j = fly_and_judge(name, height_m, fault, 5.0, touchdown);
+    let j = fly_and_judge_over(link, name, height_m, fault, 5.0, touchdown);
     assert!(j.freeze_after_s.is_some(), "{name}: the adaptation never froze");
     assert_eq!(j.weight_changes_after_freeze, 0, "{name}: the weights changed while frozen");
     assert!(
@@ -465,7 +498,7 @@ fn a_push_across_the_soft_fence_lands_where_the_vehicle_is() {
 #[test]
 fn a_push_across_the_hard_fence_stops_the_motors() {
     // 0.4 N, three times what 20 degrees of tilt hold, for 1.5 s.
-    let outcome = fly("push-hard", 0.5, Fault::Push(0.4, 1.5), 4.0);
+    let outcome = fly("push-hard", Link::SimPlant, 0.5, Fault::Push(0.4, 1.5), 4.0);
     let j = judge(&outcome);
     println!(
         "FAULT push-hard: {:?}; safe after {:?} s; touchdown {:.2} m/s",
@@ -473,4 +506,13 @@ fn a_push_across_the_hard_fence_stops_the_motors() {
     );
     assert!(j.actions.iter().any(|&(a, _)| a == FailsafeAction::MotorsOff), "{:?}", j.actions);
     assert!(j.safe_after_s.is_some(), "{j:?}");
+}
+
+#[test]
+fn over_the_radio_mocap_frozen_or_killed_lands_blind() {
+    for height in [0.5, 0.03] {
+        let name = format!("radio-mocap-stop-{}cm", (height * 100.0f64).round());
+        assert_mocap_fault_is_safe_over(Link::Radio, &name, height, Fault::Stop("mocap", 3.0));
+    }
+    assert_mocap_fault_is_safe_over(Link::Radio, "radio-mocap-kill", 0.5, Fault::Kill("mocap"));
 }
