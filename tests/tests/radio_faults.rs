@@ -45,13 +45,13 @@ struct RadioFlight {
 }
 
 impl RadioFlight {
-    /// A flight of `deploy/missions/ground-effect-short.toml`.
+    /// A flight of `deploy/missions/ground-effect-short.toml` with MRAC-RBF.
     fn start(bus: &Bus, dir: &Path, link: Link) -> Self {
-        Self::start_mission(bus, dir, link, "ground-effect-short.toml")
+        Self::start_mission(bus, dir, link, "ground-effect-short.toml", "mrac-rbf")
     }
 
-    /// A flight of `deploy/missions/<mission>`.
-    fn start_mission(bus: &Bus, dir: &Path, link: Link, mission: &str) -> Self {
+    /// A flight of `deploy/missions/<mission>` with the altitude law `controller`.
+    fn start_mission(bus: &Bus, dir: &Path, link: Link, mission: &str, controller: &str) -> Self {
         let root = repo();
         let plant = root.join("deploy/plants/thesis-ground-effect.toml");
         let port = common::free_udp_port().to_string();
@@ -63,7 +63,7 @@ impl RadioFlight {
             Running::spawn(bus.command("waypointer").arg("--mission").arg(root.join("deploy/missions").join(mission)));
         let controller = Running::spawn(
             bus.command("controller")
-                .args(["--controller", "mrac-rbf", "--controller-config"])
+                .args(["--controller", controller, "--controller-config"])
                 .arg(root.join("deploy/controllers/thesis.toml"))
                 .arg("--plant")
                 .arg(&plant),
@@ -311,7 +311,11 @@ fn a_killed_controller_in_a_half_metre_hover_lands_onboard_within_5_s() {
     let node = node_with_prefix("radio-kill-test", Some(&bus.prefix)).unwrap();
     let truth = open_subscriber::<SimTruth>(&node, "cf1").unwrap();
     let telemetry = open_subscriber::<VehicleTelemetry>(&node, "cf1").unwrap();
-    let mut flight = RadioFlight::start_mission(&bus, &dir, Link::InProcess(&[]), "hover-half-metre.toml");
+    // PID holds the 0.5 m hover: with MRAC-RBF over the radio's extra latency
+    // the vehicle once never settled within 3 cm in the 40 s the test waits
+    // (its last state: 0.56 m, falling at 0.33 m/s, thrust at its 20 000 PWM
+    // floor), issue 16's robustness problem, not what this test is about.
+    let mut flight = RadioFlight::start_mission(&bus, &dir, Link::InProcess(&[]), "hover-half-metre.toml", "pid");
     let mut states = Vec::new();
     record_truth(&truth, &mut states, |t| steady_at(t, 0.5));
     let flying = telemetry.latest().unwrap().unwrap();
