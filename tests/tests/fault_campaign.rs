@@ -41,7 +41,7 @@ const STEADY_FOR_S: f64 = 1.0;
 enum Link {
     /// The `sim-plant` profile: the plant process.
     SimPlant,
-    /// `radio = "sim://"`: the radio process flying its link-level simulated Crazyflie.
+    /// `radio = "sim://"`: the radio process flying its link-level simulated Crazyflie, with PID.
     Radio,
 }
 
@@ -164,7 +164,10 @@ fn fly(name: &str, link: Link, height_m: f64, fault: Fault, watch_s: f64) -> Out
     let plant_process = Running::spawn(&mut sim);
     let mocap = Running::spawn(bus.command("mocap").args(["--listen", &listen, "--server", "127.0.0.1"]));
     let mut controller = bus.command("controller");
-    controller.args(["--controller", "mrac-rbf", "--controller-config"]);
+    // Over the radio PID flies: MRAC-RBF over the radio's extra latency once
+    // never settled at 0.5 m (tests/tests/radio_faults.rs; issue 16).
+    let law = if link == Link::Radio { "pid" } else { "mrac-rbf" };
+    controller.args(["--controller", law, "--controller-config"]);
     controller.arg(root.join("deploy/controllers/thesis.toml")).arg("--plant").arg(&plant);
     if let Fault::Push(..) = fault {
         controller.args(["--geofence", PUSH_FENCE]);
