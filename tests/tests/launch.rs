@@ -17,21 +17,7 @@ const FLIGHT_S: u64 = 12;
 fn launch_flies_records_and_tails_every_stream() {
     let bus = Bus::new("launch");
     let dir = scratch("launch");
-    let port = common::free_udp_port();
-    let root = repo().canonicalize().unwrap();
-    let profile = dir.join("profile.toml");
-    std::fs::write(
-        &profile,
-        format!(
-            "[[vehicle]]\nname = \"cf1\"\ncontroller = \"mrac-rbf\"\n\
-             controller_config = \"{root}/deploy/controllers/thesis.toml\"\n\
-             mission = \"{root}/deploy/missions/ground-effect-short.toml\"\n\
-             plant = \"{root}/deploy/plants/thesis-ground-effect.toml\"\n\
-             [vehicle.mocap]\nlisten = \"127.0.0.1:{port}\"\n",
-            root = root.display()
-        ),
-    )
-    .unwrap();
+    let profile = common::short_mission_profile(&dir);
     let (record, summary_file) = (dir.join("out.mcap"), dir.join("summary.json"));
     let mut launch = Running::spawn(bus.command("flightstack").args([
         "launch".as_ref(),

@@ -13,30 +13,10 @@ use std::process::{ExitStatus, Stdio};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use common::{mcap_rates, repo, scratch, Bus, Running};
+use common::{mcap_rates, scratch, short_mission_profile, Bus, Running};
 
 /// The flights share two cores: one at a time.
 static ONE_FLIGHT_AT_A_TIME: Mutex<()> = Mutex::new(());
-
-/// Writes a one-vehicle profile flying the short ground-effect mission into `dir`.
-fn profile(dir: &Path) -> PathBuf {
-    let root = repo().canonicalize().unwrap();
-    let file = dir.join("profile.toml");
-    std::fs::write(
-        &file,
-        format!(
-            "[[vehicle]]\nname = \"cf1\"\ncontroller = \"mrac-rbf\"\n\
-             controller_config = \"{root}/deploy/controllers/thesis.toml\"\n\
-             mission = \"{root}/deploy/missions/ground-effect-short.toml\"\n\
-             plant = \"{root}/deploy/plants/thesis-ground-effect.toml\"\n\
-             [vehicle.mocap]\nlisten = \"127.0.0.1:{port}\"\n",
-            root = root.display(),
-            port = common::free_udp_port()
-        ),
-    )
-    .unwrap();
-    file
-}
 
 /// A running `flightstack launch` and its stderr lines with the instant each arrived.
 struct Launch {
@@ -169,7 +149,7 @@ fn a_killed_recorder_is_reported_and_the_flight_goes_on() {
     let _flight = ONE_FLIGHT_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let (bus, dir) = (Bus::new("reckilled"), scratch("reckilled"));
     let record = dir.join("killed.mcap");
-    let launch = Launch::start(&bus, &profile(&dir), 15, Some(&record), None);
+    let launch = Launch::start(&bus, &short_mission_profile(&dir), 15, Some(&record), None);
     let recorder = launch.pid("recorder");
     launch.setpoints_flowing();
     std::thread::sleep(Duration::from_secs(4));
@@ -198,7 +178,7 @@ fn a_recorder_out_of_file_space_fails_cleanly_and_the_flight_goes_on() {
     let (bus, dir) = (Bus::new("recfull"), scratch("recfull"));
     let record = dir.join("full.mcap");
     const LIMIT: u64 = 1_500_000;
-    let launch = Launch::start(&bus, &profile(&dir), 15, Some(&record), Some(LIMIT));
+    let launch = Launch::start(&bus, &short_mission_profile(&dir), 15, Some(&record), Some(LIMIT));
     let (status, summary, log) = launch.finish(Duration::from_secs(60));
     assert!(!status.success(), "a failed process makes launch fail:\n{log}");
     assert_flight_went_on(&summary, 15.0);
@@ -224,7 +204,7 @@ fn a_recorder_out_of_file_space_fails_cleanly_and_the_flight_goes_on() {
 fn a_stopped_waypointer_is_reported_hung_within_half_a_second_and_resumed() {
     let _flight = ONE_FLIGHT_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let (bus, dir) = (Bus::new("hung"), scratch("hung"));
-    let launch = Launch::start(&bus, &profile(&dir), 10, None, None);
+    let launch = Launch::start(&bus, &short_mission_profile(&dir), 10, None, None);
     let waypointer = launch.pid("cf1/waypointer");
     launch.setpoints_flowing();
     std::thread::sleep(Duration::from_secs(2));
@@ -253,7 +233,7 @@ fn a_stopped_waypointer_is_reported_hung_within_half_a_second_and_resumed() {
 fn a_launch_killed_with_sigkill_relaunches_on_the_same_bus() {
     let _flight = ONE_FLIGHT_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let (bus, dir) = (Bus::new("relaunch"), scratch("relaunch"));
-    let profile = profile(&dir);
+    let profile = short_mission_profile(&dir);
     let first = Launch::start(&bus, &profile, 60, None, None);
     let labels = ["cf1/sim-plant", "cf1/mocap", "cf1/controller", "cf1/waypointer"];
     let pids: Vec<libc::pid_t> = labels.iter().map(|l| first.pid(l)).collect();
