@@ -101,6 +101,12 @@ fn septic(tau: f64, duration_s: f64) -> (f64, f64) {
 /// profile).
 pub const AIM_INTO_FLOOR_M: f64 = 0.05;
 
+/// How long a land over `height_m` (m) takes: at [`DESCENT_SPEED_MPS`], at
+/// least [`MIN_DURATION_S`], s. What the radio's `land` command asks for too.
+pub fn land_duration_s(height_m: f64) -> f64 {
+    (height_m / DESCENT_SPEED_MPS).max(MIN_DURATION_S)
+}
+
 impl OnboardLand {
     /// A lander for a vehicle hovering at `hover_pwm` (counts) over a floor at
     /// `floor_z_m` (m, world z; [`Self::engage`] aims [`AIM_INTO_FLOOR_M`]
@@ -145,7 +151,7 @@ impl OnboardLand {
     pub fn engage_to(&mut self, time_s: f64, target_z_m: f64, duration_s: Option<f64>) {
         let (Some(estimate), None) = (self.estimate, self.landing) else { return };
         let height = (estimate.position.z - target_z_m).max(0.0);
-        let duration_s = duration_s.unwrap_or(height / DESCENT_SPEED_MPS).max(MIN_DURATION_S);
+        let duration_s = duration_s.unwrap_or_else(|| land_duration_s(height));
         self.landing = Some(Landing {
             start_s: time_s,
             duration_s,

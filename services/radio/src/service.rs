@@ -13,7 +13,7 @@ use crazyflie_lib::{Crazyflie, NoTocCache, Value};
 use ipc_types::{AttitudeSetpoint, Pose, SampleHeader, VehicleTelemetry};
 use tokio::sync::mpsc;
 
-use sim_plant::onboard_land::{DESCENT_SPEED_MPS, MIN_DURATION_S};
+use sim_plant::onboard_land::{land_duration_s, AIM_INTO_FLOOR_M};
 
 use crate::convert::{bus_euler_from_stabilizer, rpyt_from_setpoint, Rpyt, ABSOLUTE_YAW_PARAM};
 
@@ -36,7 +36,7 @@ pub const POLL_RATE_HZ: f64 = 1000.0;
 /// the vehicle again in ground effect and it drops from 2 cm at the end
 /// (0.62 m/s from 0.52 m in lockstep on the ground-effect plant; 0.27 m/s
 /// aimed 5 cm in).
-pub const LAND_TARGET_Z_M: f32 = -0.05;
+pub const LAND_TARGET_Z_M: f32 = -AIM_INTO_FLOOR_M as f32;
 /// The high-level commander's parameter that, in firmwares that have it,
 /// must be 1 for its `land` to be flown.
 pub const HIGH_LEVEL_COMMANDER_PARAM: &str = "commander.enHighLevel";
@@ -129,7 +129,7 @@ impl LandPlan {
     /// simulated Crazyflies plan a land they start themselves.
     pub fn from_height(z_m: f64) -> Self {
         let height_m = (z_m - f64::from(LAND_TARGET_Z_M)).max(0.0);
-        let duration_s = (height_m / DESCENT_SPEED_MPS).max(MIN_DURATION_S);
+        let duration_s = land_duration_s(height_m);
         Self { target_z_m: LAND_TARGET_Z_M, duration_s: duration_s as f32 }
     }
 }
