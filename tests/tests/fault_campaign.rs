@@ -132,7 +132,8 @@ struct Outcome {
 }
 
 /// Flies a hover at `height_m` with the sim-plant profile's processes and
-/// injects `fault` at [`FAULT_AT_S`]; records until `watch_s` after it.
+/// injects `fault` (a NatNet fault or push at [`NATNET_FAULT_AT_S`] of simulated
+/// time, a process fault once the hover is steady); records until `watch_s` after it.
 fn fly(name: &str, link: Link, height_m: f64, fault: Fault, watch_s: f64) -> Outcome {
     let _one = ONE_FLIGHT_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let bus = Bus::new(name);
@@ -208,6 +209,17 @@ fn fly(name: &str, link: Link, height_m: f64, fault: Fault, watch_s: f64) -> Out
     }
     stop.store(true, Ordering::Relaxed);
     let record = collector.join().unwrap();
+    let fault_ns = match fault {
+        // Scheduled in simulated time, which on a loaded machine lags the
+        // wall clock the test slept on: the bus time of the first true state
+        // at or after the scheduled instant is when it struck.
+        Fault::Natnet(..) | Fault::Push(..) => record
+            .truth
+            .iter()
+            .find(|t| t.sim_time_s >= NATNET_FAULT_AT_S)
+            .map_or(fault_ns, |t| t.header.timestamp_ns),
+        Fault::Stop(..) | Fault::Kill(..) => fault_ns,
+    };
     Outcome { fault_ns, record }
 }
 
@@ -256,12 +268,16 @@ fn judge(outcome: &Outcome) -> Judgement {
     let fault = outcome.fault_ns;
     let r = &outcome.record;
     let since = |t: u64| t.saturating_sub(fault) as f64 / S as f64;
-    let hover_before = r
+    let fastest_before = r
         .truth
         .iter()
         .filter(|t| t.header.timestamp_ns <= fault && fault - t.header.timestamp_ns < S / 2)
-        .all(|t| t.velocity_mps[2].abs() < 0.05);
-    assert!(hover_before, "the vehicle was not hovering when the fault struck");
+        .map(|t| t.velocity_mps[2].abs())
+        .fold(0.0, f64::max);
+    assert!(
+        fastest_before < 0.05,
+        "the vehicle was not hovering when the fault struck: vertical speed up to {fastest_before:.3} m/s in the 0.5 s before"
+    );
     let commanded_z =
         r.commands.iter().rfind(|c| c.header.timestamp_ns <= fault).expect("commands before the fault").position_m[2];
     let after: Vec<&SimTruth> = r.truth.iter().filter(|t| t.header.timestamp_ns >= fault).collect();
