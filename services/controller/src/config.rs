@@ -96,6 +96,26 @@ pub enum ErrorSignal {
     SecondState,
 }
 
+/// How the MRAC moves its weights (`mrac.adaptation`).
+///
+/// On the altitude loop the adaptive term acts as an integral controller of
+/// `e^T P B` whose gain is Gamma times the regressors' squared norm
+/// `Phi^T Phi` (m/s^2 of thrust correction per second, per unit of
+/// `e^T P B`): that gain, not Gamma alone, sets how much phase margin the
+/// adaptation takes from the loop (README, "Robust adaptive control").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum AdaptationLaw {
+    /// Normalized gradient, `Theta' = Gamma Phi e^T P B / (Phi^T Phi)`: the
+    /// loop gain is Gamma at every height with every regressor set, so Gamma
+    /// is designed once from the actuator and sensor lags.
+    Normalized,
+    /// The thesis's gradient law (eq 4.35), `Theta' = Gamma Phi e^T P B`:
+    /// the loop gain grows with `Phi^T Phi` (about 2 for the RBF set near
+    /// the floor, 1 for the linear set), kept for comparison.
+    Gradient,
+}
+
 /// The MRAC design (Table 4.2).
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -110,7 +130,11 @@ pub struct MracConfig {
     pub error_signal: ErrorSignal,
     /// Diagonal of the Lyapunov weight Q.
     pub q: [f64; 2],
-    /// Adaptation rate Gamma, (m/s^2)^2 per unit of e^T P B, times identity.
+    /// How the weights move: normalized (the default file) or the thesis's gradient.
+    pub adaptation: AdaptationLaw,
+    /// Adaptation rate Gamma (scalar times identity): m/s^2 of thrust
+    /// correction per second per unit of e^T P B, divided by Phi^T Phi under
+    /// the gradient law.
     pub adaptation_rate: f64,
     /// Projection bound of every weight, m/s^2.
     pub weight_limit: f64,

@@ -9,6 +9,12 @@
 //! B_ref[0] is not zero, so that is not the second state x_ref[1]), or, with
 //! `mrac.error_signal = "second-state"`, x_ref[1] itself.
 //!
+//! The normalized law (`mrac.adaptation = "normalized"`, the default file's)
+//! divides that step by Phi^T Phi (never below 1: every set has a bias), so the
+//! adaptive loop's gain is Gamma itself at every height; the thesis's
+//! gradient law does not, and near the floor the RBF set's Phi^T Phi of about
+//! 2 doubles it (README, "Robust adaptive control").
+//!
 //! Robustness: box projection. After each update every weight is clamped to
 //! ±`weight_limit`, and an update that would push a weight further out at the
 //! bound is dropped, so the weights stay bounded whatever noise or unmatched
@@ -16,7 +22,7 @@
 
 use nalgebra::{Matrix2, Vector2};
 
-use crate::config::{ErrorSignal, MracConfig};
+use crate::config::{AdaptationLaw, ErrorSignal, MracConfig};
 use crate::lyapunov::solve_lyapunov;
 use crate::reference_model::ReferenceModel;
 use crate::regressors::Regressors;
@@ -30,6 +36,7 @@ pub struct Mrac {
     regressors: Regressors,
     reference: ReferenceModel,
     error_signal: ErrorSignal,
+    law: AdaptationLaw,
     p_b: Vector2<f64>,
     gamma: f64,
     weight_limit: f64,
@@ -64,6 +71,7 @@ impl Mrac {
             regressors,
             reference: ReferenceModel::new(a, b, dt_s),
             error_signal: config.error_signal,
+            law: config.adaptation,
             p_b: p * Vector2::new(0.0, 1.0),
             gamma: config.adaptation_rate,
             weight_limit: config.weight_limit,
@@ -86,7 +94,11 @@ impl Mrac {
             ErrorSignal::SecondState => reference[1],
         };
         let error = Vector2::new(height_m - reference[0], speed_m_s - speed_reference);
-        let gain = if adapt { self.gamma * error.dot(&self.p_b) * dt_s } else { 0.0 };
+        let normalization = match self.law {
+            AdaptationLaw::Normalized => self.phi[..n].iter().map(|p| p * p).sum::<f64>(),
+            AdaptationLaw::Gradient => 1.0,
+        };
+        let gain = if adapt { self.gamma * error.dot(&self.p_b) * dt_s / normalization } else { 0.0 };
         for (w, phi) in self.weights[..n].iter_mut().zip(&self.phi[..n]) {
             let step = gain * phi;
             let outward = (*w >= self.weight_limit && step > 0.0) || (*w <= -self.weight_limit && step < 0.0);
@@ -158,6 +170,30 @@ mod tests {
         }
         assert!(mrac.weights().iter().all(|w| w.abs() <= config.mrac.weight_limit));
         assert!(mrac.weights().iter().any(|w| (w.abs() - config.mrac.weight_limit).abs() < 1e-12));
+    }
+
+    /// The thrust correction (m/s^2) after one update from zero weights at 4
+    /// cm, 1 cm above a settled reference, with `law` and `regressors`.
+    fn first_correction(law: AdaptationLaw, regressors: Regressors) -> f64 {
+        let mut config = ControllerConfig::thesis().mrac;
+        config.adaptation = law;
+        let mut mrac = Mrac::new(&config, regressors, 0.005);
+        mrac.reset(0.03, 0.0);
+        mrac.update(0.04, 0.0, 0.03, 0.005, true).acceleration
+    }
+
+    #[test]
+    fn the_normalized_law_gives_every_regressor_set_the_same_loop_gain() {
+        let rbf = Regressors::rbf(&ControllerConfig::thesis().mrac.rbf);
+        let linear = first_correction(AdaptationLaw::Normalized, Regressors::Linear);
+        assert!(linear < 0.0, "above the reference: less thrust ({linear})");
+        let normalized_rbf = first_correction(AdaptationLaw::Normalized, rbf.clone());
+        assert!((normalized_rbf - linear).abs() < 1e-12, "{normalized_rbf} against {linear}");
+        // The thesis's gradient law: the RBF set's Phi^T Phi at 4 cm is 1.97
+        // (1 + 0.931^2 + 0.320^2 + ...), the linear set's 1.0016.
+        let ratio = first_correction(AdaptationLaw::Gradient, rbf)
+            / first_correction(AdaptationLaw::Gradient, Regressors::Linear);
+        assert!((ratio - 1.966).abs() < 0.01, "{ratio}");
     }
 
     /// Flies a vehicle exactly along the reference height (and its

@@ -193,6 +193,7 @@ pub fn print_table(flights: &[(ControllerChoice, FlightTrace, ControllerResult)]
 mod tests {
     use std::path::Path;
 
+    use controller::config::AdaptationLaw;
     use ipc_types::FailsafeAction;
 
     use super::*;
@@ -203,10 +204,19 @@ mod tests {
     }
 
     fn fly_all(reset: bool) -> Vec<(ControllerChoice, FlightTrace, ControllerResult)> {
+        fly_all_with(reset, ControllerConfig::thesis().mrac.adaptation)
+    }
+
+    fn fly_all_with(reset: bool, law: AdaptationLaw) -> Vec<(ControllerChoice, FlightTrace, ControllerResult)> {
         let plant = PlantConfig::thesis_default();
         let mission = short_mission();
         let mut controller = ControllerConfig::thesis();
         controller.mrac.reset_on_touchdown = reset;
+        controller.mrac.adaptation = law;
+        if law == AdaptationLaw::Gradient {
+            // The rate the thesis law flew with before issue 16.
+            controller.mrac.adaptation_rate = 60.0;
+        }
         let choices = vec![ControllerChoice::Pid, ControllerChoice::MracLinear, ControllerChoice::MracRbf];
         run(&Experiment { plant: &plant, mission: &mission, controller, choices, seed: 3 }, &|_| {})
     }
@@ -226,25 +236,35 @@ mod tests {
             let (p, l, r) = (mean(&p.sse_cm), mean(&l.sse_cm), mean(&r.sse_cm));
             assert!(p >= 5.0 * l && p >= 5.0 * r, "{kind} SSE: pid {p} cm, mrac-linear {l}, mrac-rbf {r}");
         }
+        // At the same loop gain the two regressor sets are one controller near
+        // the floor: over 0 to 3 cm the Gaussians are all but constant, like [h, 1].
         let (l, r) = (mean(&linear.takeoff.mse_1e4), mean(&rbf.takeoff.mse_1e4));
-        assert!(r < l, "take-off MSE: mrac-rbf {r} must be below mrac-linear {l}");
+        assert!((r - l).abs() < 0.05 * l, "take-off MSE: mrac-rbf {r}, mrac-linear {l}");
         for result in [linear, rbf] {
             let pct = result.first_takeoff_rise_vs_later_pct.expect("two take-offs with a rise time");
             assert!(pct.abs() < 10.0, "with the reset, the first take-off differs by {pct} %");
         }
     }
 
+    #[test]
+    fn under_the_thesis_gradient_law_the_rbf_set_tracks_closer_by_its_larger_gain() {
+        let flights = fly_all_with(true, AdaptationLaw::Gradient);
+        let [_, (_, _, linear), (_, _, rbf)] = &flights[..] else { panic!("three flights") };
+        let (l, r) = (mean(&linear.takeoff.mse_1e4), mean(&rbf.takeoff.mse_1e4));
+        assert!(r < 0.8 * l, "take-off MSE: mrac-rbf {r} must be below mrac-linear {l}");
+    }
+
     /// Issue 10's "no false alarm": the full ground-effect mission on a plant
     /// with ordinary trouble (Cheeseman-Bennett ground effect, battery sag,
     /// 30 ms motor lag, motion-capture jitter, 1 % occluded frames) flies
     /// without a failsafe action, and both MRACs still end their take-offs
-    /// far closer to the command than PID (seed 3: PID 1.58 cm, MRAC-linear
-    /// 0.46, MRAC-RBF 0.13). Not asserted, because it does not hold here:
-    /// MRAC below PID on landing. Every controller comes to rest on the floor,
-    /// so every landing SSE is the 1 mm the landings aim into it (on this
-    /// plant's weaker cushion PID does not hover in it as on the thesis's).
-    /// Nor the MRACs' take-off overshoot, above 100 % with this motor lag
-    /// (issue 16).
+    /// far closer to the command than PID (seed 3: PID 1.58 cm, both MRACs
+    /// 0.009 cm, overshoot 3.3 %; with the thesis's gradient law before issue
+    /// 16 they overshot by more than 100 %). Not asserted, because it does not
+    /// hold here: MRAC below PID on landing. Every controller comes to rest on
+    /// the floor, so every landing SSE is the 1 mm the landings aim into it
+    /// (on this plant's weaker cushion PID does not hover in it as on the
+    /// thesis's).
     #[test]
     fn realistic_trouble_raises_no_false_alarm_and_mrac_stays_ahead_on_take_off() {
         let deploy = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../deploy");
@@ -295,6 +315,61 @@ mod tests {
             let sse = mean(&result.landing.sse_cm);
             assert!((sse - 0.1).abs() < 0.02, "{}: landing SSE {sse} cm, not resting on the floor", choice.name());
         }
+    }
+
+    /// Flies the full mission on the realistic corner (`deploy/plants/realistic-corner.toml`)
+    /// over seeds 1 to 3 with `controller`; the take-off summaries of PID,
+    /// MRAC-linear and MRAC-RBF, each a mean over the seeds of (SSE cm, MSE
+    /// 1e-4 m^2, overshoot %).
+    fn realistic_corner_takeoffs(controller: &ControllerConfig) -> [(f64, f64, f64); 3] {
+        let deploy = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../deploy");
+        let plant = PlantConfig::load(&deploy.join("plants/realistic-corner.toml")).unwrap();
+        let mission = Mission::load(deploy.join("missions/ground-effect-cycles.toml")).unwrap();
+        let mut sums = [(0.0, 0.0, 0.0); 3];
+        for seed in 1..=3 {
+            let choices = vec![ControllerChoice::Pid, ControllerChoice::MracLinear, ControllerChoice::MracRbf];
+            let experiment =
+                Experiment { plant: &plant, mission: &mission, controller: controller.clone(), choices, seed };
+            for (sum, (choice, trace, result)) in sums.iter_mut().zip(run(&experiment, &|_| {})) {
+                let alarm = trace.samples.iter().find(|s| s.failsafe != FailsafeAction::None);
+                assert!(alarm.is_none(), "{} seed {seed}: failsafe acted at {:?}", choice.name(), alarm.map(|s| s.t_s));
+                let t = &result.takeoff;
+                sum.0 += mean(&t.sse_cm) / 3.0;
+                sum.1 += mean(&t.mse_1e4) / 3.0;
+                sum.2 += t.overshoot_pct.mean.unwrap_or(f64::INFINITY) / 3.0;
+            }
+        }
+        sums
+    }
+
+    /// Issue 16's criteria: on the realistic corner both MRACs' take-offs
+    /// overshoot under 10 %, end within 0.21 cm and track the reference to
+    /// MSE 0.80e-4 m^2 (the thesis's MRAC-RBF), PID's SSE at least 3 times
+    /// theirs. MRAC-RBF's MSE below MRAC-linear's is printed, not asserted:
+    /// at the same loop gain they are one controller near the floor (the
+    /// test above), and giving the RBF set its larger gain back is what
+    /// made it unstable (the next test).
+    #[test]
+    fn on_the_realistic_corner_the_normalized_mracs_track_without_overshoot() {
+        let [pid, linear, rbf] = realistic_corner_takeoffs(&ControllerConfig::thesis());
+        eprintln!("realistic corner, seeds 1-3, take-off (SSE cm, MSE 1e-4 m^2, overshoot %): pid {pid:?}, mrac-linear {linear:?}, mrac-rbf {rbf:?}");
+        for (name, (sse, mse, overshoot)) in [("mrac-linear", linear), ("mrac-rbf", rbf)] {
+            assert!(
+                overshoot < 10.0 && sse < 0.21 && mse < 0.80,
+                "{name}: SSE {sse} cm, MSE {mse}, overshoot {overshoot} %"
+            );
+            assert!(pid.0 >= 3.0 * sse, "{name}: SSE {sse} cm against PID's {} cm", pid.0);
+        }
+    }
+
+    #[test]
+    fn on_the_realistic_corner_the_thesis_gradient_law_overshoots_its_whole_step() {
+        let mut controller = ControllerConfig::thesis();
+        controller.mrac.adaptation = AdaptationLaw::Gradient;
+        controller.mrac.adaptation_rate = 60.0;
+        let [_, linear, rbf] = realistic_corner_takeoffs(&controller);
+        eprintln!("realistic corner, gradient law: mrac-linear {linear:?}, mrac-rbf {rbf:?}");
+        assert!(linear.2 > 100.0 && rbf.2 > 100.0, "overshoot: mrac-linear {} %, mrac-rbf {} %", linear.2, rbf.2);
     }
 
     #[test]
