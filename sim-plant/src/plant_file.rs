@@ -121,7 +121,8 @@ impl PlantConfig {
         ForceModel::new(self.vehicle, self.effects.clone(), self.floor_z_m)
     }
 
-    fn validate(&self, file: &Path) -> Result<(), ConfigError> {
+    /// Checks every value (as loading does); errors name `file`.
+    pub fn validate(&self, file: &Path) -> Result<(), ConfigError> {
         require_finite(file, "floor_z_m", self.floor_z_m)?;
         if self.physics_rate_hz < FIRMWARE_RATE_HZ || !self.physics_rate_hz.is_multiple_of(FIRMWARE_RATE_HZ) {
             return Err(ConfigError::invalid(

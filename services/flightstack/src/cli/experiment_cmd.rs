@@ -35,13 +35,89 @@ pub struct ExperimentArgs {
     /// Write the results as JSON to FILE.
     #[arg(long, value_name = "FILE")]
     json: Option<PathBuf>,
-    /// Write PNG plots into DIR.
+    /// Write PNG plots into DIR (with --sweep: sweep.png and sweep.csv).
     #[arg(long, value_name = "DIR")]
     report: Option<PathBuf>,
+    /// Fly every controller over the grid of plants in FILE (motor lag,
+    /// latency, noise, ground-effect law, battery sag, mass; see
+    /// deploy/sweeps/robustness.toml) and print where each one's take-off
+    /// performance ends; the plant and mission come from FILE.
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["plant", "mission", "seed", "json"])]
+    sweep: Option<PathBuf>,
+}
+
+/// The controller file of `args`, with `--no-reset` applied.
+fn controller_config(args: &ExperimentArgs) -> anyhow::Result<ControllerConfig> {
+    let mut controller = match &args.controller_config {
+        Some(path) => ControllerConfig::load(path)?,
+        None => ControllerConfig::thesis(),
+    };
+    if args.no_reset {
+        controller.mrac.reset_on_touchdown = false;
+    }
+    Ok(controller)
+}
+
+/// The controllers of `--controllers`.
+fn controller_choices(args: &ExperimentArgs) -> anyhow::Result<Vec<ControllerChoice>> {
+    let mut choices = Vec::new();
+    for name in &args.controllers {
+        match ControllerChoice::parse(name) {
+            Some(choice) => choices.push(choice),
+            None => bail!("--controllers: unknown controller `{name}` (known: pid, mrac-linear, mrac-rbf)"),
+        }
+    }
+    Ok(choices)
+}
+
+/// Runs `flightstack experiment --sweep FILE`.
+fn run_sweep(args: &ExperimentArgs, file: &std::path::Path) -> anyhow::Result<()> {
+    let sweep = experiment::sweep::Sweep::load(file)?;
+    let controller = controller_config(args)?;
+    let choices = controller_choices(args)?;
+    let workers = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let flights = sweep.points.len() * choices.len();
+    let bar = ProgressBar::new(flights as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} flights ({elapsed}, about {eta} left)")
+            .context("progress bar template")?,
+    );
+    bar.set_message(format!("{} plants x {} controllers on {workers} threads", sweep.points.len(), choices.len()));
+    let results = experiment::sweep::run(&sweep, &controller, &choices, workers, &|done| bar.set_position(done as u64));
+    bar.finish_and_clear();
+    println!(
+        "sweep {}: {} plants from {}, mission {}, seed {}; worst over noise, ground effect, battery and mass",
+        file.display(),
+        sweep.points.len(),
+        sweep.plant.source.display(),
+        sweep.mission.name().unwrap_or("(unnamed)"),
+        sweep.seed
+    );
+    print!("{}", experiment::sweep::summary_table(&sweep, &results, &choices));
+    for choice in &choices {
+        let w = experiment::sweep::worst(results.iter().filter(|r| r.controller == choice.name()));
+        println!(
+            "{}: {} of {} flights diverged or tripped the failsafe, {} never reached 90 % of a take-off step",
+            choice.name(),
+            w.failed,
+            w.flights,
+            w.short
+        );
+    }
+    if let Some(dir) = &args.report {
+        println!("wrote {}", experiment::write_sweep_plot(dir, &results)?.display());
+        let csv = dir.join("sweep.csv");
+        experiment::sweep::write_csv(&csv, &results)?;
+        println!("wrote {}", csv.display());
+    }
+    Ok(())
 }
 
 /// Runs `flightstack experiment`.
 pub fn run(args: ExperimentArgs) -> anyhow::Result<()> {
+    if let Some(file) = &args.sweep {
+        return run_sweep(&args, file);
+    }
     let mission_path = args
         .mission
         .clone()
@@ -51,20 +127,8 @@ pub fn run(args: ExperimentArgs) -> anyhow::Result<()> {
         Some(path) => PlantConfig::load(path)?,
         None => PlantConfig::thesis_default(),
     };
-    let mut controller = match &args.controller_config {
-        Some(path) => ControllerConfig::load(path)?,
-        None => ControllerConfig::thesis(),
-    };
-    if args.no_reset {
-        controller.mrac.reset_on_touchdown = false;
-    }
-    let mut choices = Vec::new();
-    for name in &args.controllers {
-        match ControllerChoice::parse(name) {
-            Some(choice) => choices.push(choice),
-            None => bail!("--controllers: unknown controller `{name}` (known: pid, mrac-linear, mrac-rbf)"),
-        }
-    }
+    let controller = controller_config(&args)?;
+    let choices = controller_choices(&args)?;
     let sections = mission_sections(&mission);
     let count = |kind| sections.iter().filter(|s| s.0 == kind).count();
     let experiment = Experiment { plant: &plant, mission: &mission, controller, choices, seed: args.seed };

@@ -5,6 +5,7 @@ mod flight;
 mod metrics;
 mod plots;
 pub mod record;
+pub mod sweep;
 mod thesis_tables;
 
 use std::collections::BTreeMap;
@@ -146,6 +147,8 @@ pub fn run(
         handles.into_iter().map(|h| h.join().expect("a flight thread panicked")).collect()
     })
 }
+
+pub use plots::write_sweep_plot;
 
 /// Writes the PNG plots of every flight into `dir`.
 pub fn write_report(

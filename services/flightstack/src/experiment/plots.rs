@@ -13,7 +13,14 @@ const SIZE: (u32, u32) = (1400, 420);
 /// A named line: (label, points (t s, value)).
 type Line<'a> = (&'a str, Vec<(f64, f64)>);
 
-fn draw_lines(file: &Path, title: &str, y_label: &str, lines: &[Line], colours: &[RGBColor]) -> anyhow::Result<()> {
+/// Draws `lines` into a PNG `file`, x from 0, axes labelled `(x, y)`.
+fn draw_lines(
+    file: &Path,
+    title: &str,
+    labels: (&str, &str),
+    lines: &[Line],
+    colours: &[RGBColor],
+) -> anyhow::Result<()> {
     let root = BitMapBackend::new(file, SIZE).into_drawing_area();
     root.fill(&WHITE)?;
     let points = lines.iter().flat_map(|(_, p)| p.iter());
@@ -33,7 +40,7 @@ fn draw_lines(file: &Path, title: &str, y_label: &str, lines: &[Line], colours: 
         .x_label_area_size(40)
         .y_label_area_size(70)
         .build_cartesian_2d(0.0..t_max.max(1e-3), (y_min - pad)..(y_max + pad))?;
-    chart.configure_mesh().x_desc("time (s)").y_desc(y_label).draw()?;
+    chart.configure_mesh().x_desc(labels.0).y_desc(labels.1).draw()?;
     for (i, (label, pts)) in lines.iter().enumerate() {
         let colour = colours[i % colours.len()];
         chart
@@ -58,7 +65,7 @@ pub fn write_plots(dir: &Path, name: &str, trace: &FlightTrace) -> anyhow::Resul
     draw_lines(
         &altitude,
         &format!("{name}: height above ground (like thesis Fig. 5.2)"),
-        "height (cm)",
+        ("time (s)", "height (cm)"),
         &[
             ("measured", series(&|s| Some(cm(s.height_m)))),
             ("command", series(&|s| Some(cm(s.height_cmd_m)))),
@@ -82,11 +89,47 @@ pub fn write_plots(dir: &Path, name: &str, trace: &FlightTrace) -> anyhow::Resul
         draw_lines(
             &weights,
             &format!("{name}: adaptive weights (like thesis Fig. 5.6)"),
-            "weight (m/s^2)",
+            ("time (s)", "weight (m/s^2)"),
             &lines,
             &palette,
         )?;
         written.push(weights);
     }
     Ok(written)
+}
+
+/// Largest overshoot drawn, percent: a diverged flight is drawn at this.
+const PLOTTED_OVERSHOOT_LIMIT_PCT: f64 = 200.0;
+
+/// Writes `sweep.png` into `dir`: per controller, the worst take-off
+/// overshoot over every other axis against the motor lag. Returns the file.
+pub fn write_sweep_plot(dir: &Path, results: &[super::sweep::SweepResult]) -> anyhow::Result<std::path::PathBuf> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let mut controllers: Vec<&str> = results.iter().map(|r| r.controller).collect();
+    controllers.dedup();
+    let mut lags: Vec<f64> = results.iter().map(|r| r.point.motor_lag_s).collect();
+    lags.sort_by(f64::total_cmp);
+    lags.dedup();
+    let lines: Vec<Line> = controllers
+        .iter()
+        .map(|&name| {
+            let points = lags
+                .iter()
+                .map(|&lag| {
+                    let cell = results.iter().filter(|r| r.controller == name && r.point.motor_lag_s == lag);
+                    (lag * 1e3, super::sweep::worst(cell).overshoot_pct.min(PLOTTED_OVERSHOOT_LIMIT_PCT))
+                })
+                .collect();
+            (name, points)
+        })
+        .collect();
+    let file = dir.join("sweep.png");
+    draw_lines(
+        &file,
+        "worst take-off overshoot over the sweep's other axes (200 %: diverged)",
+        ("motor lag (ms)", "overshoot (%)"),
+        &lines,
+        &[BLACK, BLUE, RED, GREEN],
+    )?;
+    Ok(file)
 }
