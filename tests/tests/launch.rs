@@ -1,6 +1,7 @@
 //! `flightstack launch` flies the simulator with every process its own OS
 //! process: the summary's rates, the MCAP recording, `tail` while it runs,
-//! the tracking indices against lockstep, and nothing left on the bus.
+//! the tracking indices against lockstep, and nothing left on the bus; and
+//! on a plant with a real lab's ordinary trouble, no false alarm.
 
 #[allow(dead_code)] // not every test binary uses every helper
 mod common;
@@ -13,8 +14,12 @@ use common::{mcap_rates, repo, scratch, Bus, Running};
 /// Seconds the test flight lasts.
 const FLIGHT_S: u64 = 12;
 
+/// The flights share two cores: one at a time.
+static ONE_FLIGHT_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 #[test]
 fn launch_flies_records_and_tails_every_stream() {
+    let _flight = ONE_FLIGHT_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let bus = Bus::new("launch");
     let dir = scratch("launch");
     let profile = common::short_mission_profile(&dir);
@@ -110,4 +115,40 @@ fn the_lab_profile_without_a_crazyradio_fails_within_5_s_naming_the_udev_rule() 
     assert!(elapsed < Duration::from_secs(5), "took {elapsed:?}");
     assert!(said.contains("no Crazyradio found") && said.contains("99-crazyflie.rules"), "{said}");
     assert!(!said.contains("panicked"), "{said}");
+}
+
+/// Issue 10's "no false alarm", in real time: one take-off and landing of
+/// the short mission on `deploy/plants/realistic-trouble.toml`
+/// (Cheeseman-Bennett ground effect, battery sag, 30 ms motor lag, 4 ms
+/// motion-capture jitter, 1 % occluded frames), every process its own, raises
+/// no failsafe action, and MRAC-RBF's take-off neither overshoots by 10 % nor
+/// ends more than 0.21 cm off (issue 16's bounds).
+#[test]
+fn realistic_trouble_in_real_time_raises_no_false_alarm() {
+    let _flight = ONE_FLIGHT_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let bus = Bus::new("trouble");
+    let dir = scratch("trouble");
+    let profile = common::short_mission_profile_on(&dir, "realistic-trouble");
+    let summary_file = dir.join("summary.json");
+    // The mission: 2 s idle, a 15 s take-off to 3 cm, a 15 s landing.
+    let out = bus
+        .command("flightstack")
+        .arg("launch")
+        .arg(&profile)
+        .args(["--duration", "33", "--json"])
+        .arg(&summary_file)
+        .output()
+        .unwrap();
+    let said = String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{said}");
+    let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(&summary_file).unwrap()).unwrap();
+    let vehicle = &summary["vehicles"]["cf1"];
+    assert_eq!(vehicle["failsafe"].as_array().map(Vec::len), Some(0), "{:#}", vehicle["failsafe"]);
+    let takeoff = &vehicle["tracking"]["takeoff"];
+    let (overshoot, sse) =
+        (takeoff["overshoot_pct"]["mean"].as_f64().unwrap(), takeoff["sse_cm"]["mean"].as_f64().unwrap());
+    println!(
+        "realistic trouble in real time: take-off overshoot {overshoot:.1} %, SSE {sse:.3} cm, no failsafe action"
+    );
+    assert!(overshoot < 10.0 && sse < 0.21, "take-off overshoot {overshoot} %, SSE {sse} cm");
 }

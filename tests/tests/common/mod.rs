@@ -185,6 +185,11 @@ pub fn mcap_rates(file: &Path, partial: bool) -> std::collections::BTreeMap<Stri
 
 /// Writes a one-vehicle profile flying the short ground-effect mission into `dir`.
 pub fn short_mission_profile(dir: &Path) -> PathBuf {
+    short_mission_profile_on(dir, "thesis-ground-effect")
+}
+
+/// [`short_mission_profile`] with the plant `deploy/plants/<plant>.toml`.
+pub fn short_mission_profile_on(dir: &Path, plant: &str) -> PathBuf {
     let root = repo().canonicalize().unwrap();
     let file = dir.join("profile.toml");
     std::fs::write(
@@ -193,7 +198,7 @@ pub fn short_mission_profile(dir: &Path) -> PathBuf {
             "[[vehicle]]\nname = \"cf1\"\ncontroller = \"mrac-rbf\"\n\
              controller_config = \"{root}/deploy/controllers/thesis.toml\"\n\
              mission = \"{root}/deploy/missions/ground-effect-short.toml\"\n\
-             plant = \"{root}/deploy/plants/thesis-ground-effect.toml\"\n\
+             plant = \"{root}/deploy/plants/{plant}.toml\"\n\
              [vehicle.mocap]\nlisten = \"127.0.0.1:{port}\"\n",
             root = root.display(),
             port = free_udp_port()

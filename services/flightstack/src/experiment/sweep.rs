@@ -80,12 +80,18 @@ pub struct SweepResult {
     pub takeoff_overshoot_pct: f64,
     /// Highest height above ground in the whole flight, m.
     pub max_height_m: f64,
+    /// Largest peak-to-peak height over the last second of any take-off, m.
+    pub settling_swing_m: f64,
     /// Controller ticks on which the failsafe supervisor acted.
     pub failsafe_ticks: usize,
 }
 
-/// Overshoot beyond which a take-off counts as diverged, percent: more than the whole step.
-pub const DIVERGED_OVERSHOOT_PCT: f64 = 100.0;
+/// Overshoot beyond which a take-off overshot its whole step, percent.
+pub const WHOLE_STEP_OVERSHOOT_PCT: f64 = 100.0;
+
+/// A take-off whose height still swings more than this (peak to peak) over
+/// its last second has not settled: it diverged, m (a third of the 3 cm step).
+pub const DIVERGED_SWING_M: f64 = 0.01;
 
 /// How a flight of the sweep ended, worst first.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
@@ -93,11 +99,15 @@ pub const DIVERGED_OVERSHOOT_PCT: f64 = 100.0;
 pub enum Verdict {
     /// The failsafe supervisor acted in normal flight.
     Failsafe,
-    /// A take-off overshot by more than its whole step.
+    /// A take-off had not settled by its end: its height swung more than
+    /// [`DIVERGED_SWING_M`] over the last second (or was not finite).
     Diverged,
+    /// Settled, but a take-off overshot by more than its whole step (far off
+    /// its trim, not unstable).
+    OvershotStep,
     /// No take-off reached 90 % of its step (too weak, not unstable).
     ShortOfTarget,
-    /// Every take-off reached its step without diverging.
+    /// Every take-off reached its step, settled, within its step of overshoot.
     Flew,
 }
 
@@ -106,10 +116,12 @@ impl SweepResult {
     pub fn verdict(&self) -> Verdict {
         if self.failsafe_ticks > 0 {
             Verdict::Failsafe
+        } else if self.settling_swing_m.is_nan() || self.settling_swing_m > DIVERGED_SWING_M {
+            Verdict::Diverged
+        } else if self.takeoff_overshoot_pct > WHOLE_STEP_OVERSHOOT_PCT {
+            Verdict::OvershotStep
         } else if self.takeoff_overshoot_pct.is_nan() {
             Verdict::ShortOfTarget
-        } else if self.takeoff_overshoot_pct > DIVERGED_OVERSHOOT_PCT {
-            Verdict::Diverged
         } else {
             Verdict::Flew
         }
@@ -263,8 +275,31 @@ fn fly_one(
         takeoff_mse_1e4: mean(&result.takeoff.mse_1e4),
         takeoff_overshoot_pct: mean(&result.takeoff.overshoot_pct),
         max_height_m: trace.samples.iter().map(|s| s.height_m).fold(f64::NEG_INFINITY, f64::max),
+        settling_swing_m: settling_swing_m(&trace, &sweep.mission),
         failsafe_ticks: trace.samples.iter().filter(|s| s.failsafe != FailsafeAction::None).count(),
     }
+}
+
+/// The largest peak-to-peak height over the last second of any take-off of
+/// `mission` in `trace`, m (NaN if a height was not finite).
+fn settling_swing_m(trace: &super::FlightTrace, mission: &Mission) -> f64 {
+    let mut swing = 0.0f64;
+    for (_, _, end) in super::mission_sections(mission).into_iter().filter(|s| s.0 == super::SectionKind::Takeoff) {
+        let last: Vec<f64> = trace
+            .samples
+            .iter()
+            .filter(|s| s.t_s >= end - super::metrics::STEADY_WINDOW_S && s.t_s < end)
+            .map(|s| s.height_m)
+            .collect();
+        if last.iter().any(|h| !h.is_finite()) {
+            return f64::NAN;
+        }
+        let (low, high) = last.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &z| (l.min(z), h.max(z)));
+        if high >= low {
+            swing = swing.max(high - low);
+        }
+    }
+    swing
 }
 
 /// The worst of a set of flights: highest overshoot, SSE and MSE, and how many failed.
@@ -278,6 +313,8 @@ pub struct Worst {
     pub mse_1e4: f64,
     /// Flights that diverged or tripped the failsafe.
     pub failed: usize,
+    /// Flights that settled but overshot a whole step.
+    pub overshot: usize,
     /// Flights whose take-offs never reached 90 % of the step.
     pub short: usize,
     /// Flights.
@@ -286,7 +323,7 @@ pub struct Worst {
 
 /// The worst over `results`.
 pub fn worst<'a>(results: impl IntoIterator<Item = &'a SweepResult>) -> Worst {
-    let mut w = Worst { overshoot_pct: 0.0, sse_cm: 0.0, mse_1e4: 0.0, failed: 0, short: 0, flights: 0 };
+    let mut w = Worst { overshoot_pct: 0.0, sse_cm: 0.0, mse_1e4: 0.0, failed: 0, overshot: 0, short: 0, flights: 0 };
     for r in results {
         if !r.takeoff_overshoot_pct.is_nan() {
             w.overshoot_pct = w.overshoot_pct.max(r.takeoff_overshoot_pct);
@@ -294,6 +331,7 @@ pub fn worst<'a>(results: impl IntoIterator<Item = &'a SweepResult>) -> Worst {
         w.sse_cm = w.sse_cm.max(r.takeoff_sse_cm);
         w.mse_1e4 = w.mse_1e4.max(r.takeoff_mse_1e4);
         w.failed += usize::from(r.failed());
+        w.overshot += usize::from(r.verdict() == Verdict::OvershotStep);
         w.short += usize::from(r.verdict() == Verdict::ShortOfTarget);
         w.flights += 1;
     }
@@ -311,7 +349,7 @@ pub fn summary_table(sweep: &Sweep, results: &[SweepResult], choices: &[Controll
     }
     let mut out = String::from(
         "| controller | motor lag (ms) | latency (ms) | worst overshoot (%) | worst SSE (cm) | worst MSE (1e-4 m^2) | \
-         diverged or failsafe | short of the step |\n|---|---|---|---|---|---|---|---|\n",
+         diverged or failsafe | overshot a whole step | short of the step |\n|---|---|---|---|---|---|---|---|---|\n",
     );
     for choice in choices {
         for &lag in &lags {
@@ -321,7 +359,7 @@ pub fn summary_table(sweep: &Sweep, results: &[SweepResult], choices: &[Controll
                 });
                 let w = worst(cell);
                 out.push_str(&format!(
-                    "| {} | {:.0} | {:.0} | {:.1} | {:.3} | {:.3} | {} of {} | {} |\n",
+                    "| {} | {:.0} | {:.0} | {:.1} | {:.3} | {:.3} | {} of {} | {} | {} |\n",
                     choice.name(),
                     lag * 1e3,
                     latency * 1e3,
@@ -330,6 +368,7 @@ pub fn summary_table(sweep: &Sweep, results: &[SweepResult], choices: &[Controll
                     w.mse_1e4,
                     w.failed,
                     w.flights,
+                    w.overshot,
                     w.short
                 ));
             }
@@ -343,12 +382,12 @@ pub fn write_csv(file: &Path, results: &[SweepResult]) -> anyhow::Result<()> {
     use anyhow::Context;
     let mut csv = String::from(
         "controller,motor_lag_s,mocap_latency_s,position_noise_m,ground_effect,battery_sag,mass_change,\
-         takeoff_sse_cm,takeoff_mse_1e4,takeoff_overshoot_pct,max_height_m,failsafe_ticks,verdict\n",
+         takeoff_sse_cm,takeoff_mse_1e4,takeoff_overshoot_pct,max_height_m,settling_swing_m,failsafe_ticks,verdict\n",
     );
     for r in results {
         let p = &r.point;
         csv.push_str(&format!(
-            "{},{},{},{},{},{},{},{:.5},{:.5},{:.3},{:.4},{},{:?}\n",
+            "{},{},{},{},{},{},{},{:.5},{:.5},{:.3},{:.4},{:.5},{},{:?}\n",
             r.controller,
             p.motor_lag_s,
             p.mocap_latency_s,
@@ -360,6 +399,7 @@ pub fn write_csv(file: &Path, results: &[SweepResult]) -> anyhow::Result<()> {
             r.takeoff_mse_1e4,
             r.takeoff_overshoot_pct,
             r.max_height_m,
+            r.settling_swing_m,
             r.failsafe_ticks,
             r.verdict()
         ));
@@ -437,6 +477,6 @@ mod tests {
         // linearized loop has no phase margin left, README "Robust adaptive control").
         assert!(thesis.iter().filter(|r| r.point.motor_lag_s > 0.0).all(SweepResult::failed), "{thesis:?}");
         let table = summary_table(&sweep, &thesis, &choices[1..]);
-        assert!(table.contains("| mrac-rbf | 60 | 20 |") && table.contains("| 1 of 1 | 0 |"), "{table}");
+        assert!(table.contains("| mrac-rbf | 60 | 20 |") && table.contains("| 1 of 1 | 0 | 0 |"), "{table}");
     }
 }
