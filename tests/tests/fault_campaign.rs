@@ -41,7 +41,7 @@ const STEADY_FOR_S: f64 = 1.0;
 enum Link {
     /// The `sim-plant` profile: the plant process.
     SimPlant,
-    /// `radio = "sim://"`: the radio process flying its link-level simulated Crazyflie, with PID.
+    /// `radio = "sim://"`: the radio process flying its link-level simulated Crazyflie.
     Radio,
 }
 
@@ -165,10 +165,7 @@ fn fly(name: &str, link: Link, height_m: f64, fault: Fault, watch_s: f64) -> Out
     let plant_process = Running::spawn(&mut sim);
     let mocap = Running::spawn(bus.command("mocap").args(["--listen", &listen, "--server", "127.0.0.1"]));
     let mut controller = bus.command("controller");
-    // Over the radio PID flies: MRAC-RBF over the radio's extra latency once
-    // never settled at 0.5 m (tests/tests/radio_faults.rs; issue 16).
-    let law = if link == Link::Radio { "pid" } else { "mrac-rbf" };
-    controller.args(["--controller", law, "--controller-config"]);
+    controller.args(["--controller", "mrac-rbf", "--controller-config"]);
     controller.arg(root.join("deploy/controllers/thesis.toml")).arg("--plant").arg(&plant);
     if let Fault::Push(..) = fault {
         controller.args(["--geofence", PUSH_FENCE]);
@@ -213,11 +210,9 @@ fn fly(name: &str, link: Link, height_m: f64, fault: Fault, watch_s: f64) -> Out
         // Scheduled in simulated time, which on a loaded machine lags the
         // wall clock the test slept on: the bus time of the first true state
         // at or after the scheduled instant is when it struck.
-        Fault::Natnet(..) | Fault::Push(..) => record
-            .truth
-            .iter()
-            .find(|t| t.sim_time_s >= NATNET_FAULT_AT_S)
-            .map_or(fault_ns, |t| t.header.timestamp_ns),
+        Fault::Natnet(..) | Fault::Push(..) => {
+            record.truth.iter().find(|t| t.sim_time_s >= NATNET_FAULT_AT_S).map_or(fault_ns, |t| t.header.timestamp_ns)
+        }
         Fault::Stop(..) | Fault::Kill(..) => fault_ns,
     };
     Outcome { fault_ns, record }
@@ -534,4 +529,11 @@ fn over_the_radio_mocap_frozen_or_killed_lands_blind() {
         assert_mocap_fault_is_safe_over(Link::Radio, &name, height, Fault::Stop("mocap", 3.0));
     }
     assert_mocap_fault_is_safe_over(Link::Radio, "radio-mocap-kill", 0.5, Fault::Kill("mocap"));
+}
+
+#[test]
+fn over_the_radio_motive_untracked_nan_or_jumping_lands_blind() {
+    for kind in ["untracked", "nan", "jump"] {
+        assert_mocap_fault_is_safe_over(Link::Radio, &format!("radio-natnet-{kind}"), 0.5, Fault::Natnet(kind, 3.0));
+    }
 }

@@ -311,11 +311,7 @@ fn a_killed_controller_in_a_half_metre_hover_lands_onboard_within_5_s() {
     let node = node_with_prefix("radio-kill-test", Some(&bus.prefix)).unwrap();
     let truth = open_subscriber::<SimTruth>(&node, "cf1").unwrap();
     let telemetry = open_subscriber::<VehicleTelemetry>(&node, "cf1").unwrap();
-    // PID holds the 0.5 m hover: with MRAC-RBF over the radio's extra latency
-    // the vehicle once never settled within 3 cm in the 40 s the test waits
-    // (its last state: 0.56 m, falling at 0.33 m/s, thrust at its 20 000 PWM
-    // floor), issue 16's robustness problem, not what this test is about.
-    let mut flight = RadioFlight::start_mission(&bus, &dir, Link::InProcess(&[]), "hover-half-metre.toml", "pid");
+    let mut flight = RadioFlight::start_mission(&bus, &dir, Link::InProcess(&[]), "hover-half-metre.toml", "mrac-rbf");
     let mut states = Vec::new();
     record_truth(&truth, &mut states, |t| steady_at(t, 0.5));
     let flying = telemetry.latest().unwrap().unwrap();

@@ -97,11 +97,12 @@ fn run_sweep(args: &ExperimentArgs, file: &std::path::Path) -> anyhow::Result<()
     for choice in &choices {
         let w = experiment::sweep::worst(results.iter().filter(|r| r.controller == choice.name()));
         println!(
-            "{}: {} of {} flights diverged or tripped the failsafe; {} settled but overshot a whole take-off step; \
-             {} never reached 90 % of one",
+            "{}: {} of {} flights diverged or tripped the failsafe; {} ran out of thrust; {} settled but overshot a \
+             whole take-off step; {} never reached 90 % of one",
             choice.name(),
             w.failed,
             w.flights,
+            w.out_of_thrust,
             w.overshot,
             w.short
         );

@@ -82,6 +82,9 @@ pub struct SweepResult {
     pub max_height_m: f64,
     /// Largest peak-to-peak height over the last second of any take-off, m.
     pub settling_swing_m: f64,
+    /// Whether the thrust command reached its limit in the last second of
+    /// the take-off with that swing.
+    pub settling_thrust_limited: bool,
     /// Controller ticks on which the failsafe supervisor acted.
     pub failsafe_ticks: usize,
 }
@@ -102,6 +105,10 @@ pub enum Verdict {
     /// A take-off had not settled by its end: its height swung more than
     /// [`DIVERGED_SWING_M`] over the last second (or was not finite).
     Diverged,
+    /// A take-off had not settled, with the thrust command at its limit in
+    /// that last second: the vehicle ran out of thrust (a heavy vehicle on a
+    /// sagging battery), not out of stability.
+    OutOfThrust,
     /// Settled, but a take-off overshot by more than its whole step (far off
     /// its trim, not unstable).
     OvershotStep,
@@ -117,7 +124,11 @@ impl SweepResult {
         if self.failsafe_ticks > 0 {
             Verdict::Failsafe
         } else if self.settling_swing_m.is_nan() || self.settling_swing_m > DIVERGED_SWING_M {
-            Verdict::Diverged
+            if self.settling_thrust_limited {
+                Verdict::OutOfThrust
+            } else {
+                Verdict::Diverged
+            }
         } else if self.takeoff_overshoot_pct > WHOLE_STEP_OVERSHOOT_PCT {
             Verdict::OvershotStep
         } else if self.takeoff_overshoot_pct.is_nan() {
@@ -266,6 +277,7 @@ fn fly_one(
     let setup =
         FlightSetup { plant, controller: controller.clone(), choice, mission: &sweep.mission, seed: sweep.seed };
     let trace = fly(&setup, |_| {});
+    let settling = settling(&trace, &sweep.mission, controller.limits.thrust_max_pwm);
     let result = score(&trace, &sweep.mission, controller);
     let mean = |stat: &super::metrics::Stat| stat.mean.unwrap_or(f64::NAN);
     SweepResult {
@@ -275,31 +287,40 @@ fn fly_one(
         takeoff_mse_1e4: mean(&result.takeoff.mse_1e4),
         takeoff_overshoot_pct: mean(&result.takeoff.overshoot_pct),
         max_height_m: trace.samples.iter().map(|s| s.height_m).fold(f64::NEG_INFINITY, f64::max),
-        settling_swing_m: settling_swing_m(&trace, &sweep.mission),
+        settling_swing_m: settling.swing_m,
+        settling_thrust_limited: settling.thrust_limited,
         failsafe_ticks: trace.samples.iter().filter(|s| s.failsafe != FailsafeAction::None).count(),
     }
 }
 
-/// The largest peak-to-peak height over the last second of any take-off of
-/// `mission` in `trace`, m (NaN if a height was not finite).
-fn settling_swing_m(trace: &super::FlightTrace, mission: &Mission) -> f64 {
-    let mut swing = 0.0f64;
+/// How the take-offs of a flight ended.
+struct Settling {
+    /// The largest peak-to-peak height over the last second of any take-off, m (NaN: a height was not finite).
+    swing_m: f64,
+    /// Whether the thrust command reached its limit in that take-off's last second.
+    thrust_limited: bool,
+}
+
+/// The take-offs of `mission` in `trace`: their last seconds' largest swing,
+/// and whether the thrust then touched `thrust_max_pwm`.
+fn settling(trace: &super::FlightTrace, mission: &Mission, thrust_max_pwm: f64) -> Settling {
+    let mut worst = Settling { swing_m: 0.0, thrust_limited: false };
     for (_, _, end) in super::mission_sections(mission).into_iter().filter(|s| s.0 == super::SectionKind::Takeoff) {
-        let last: Vec<f64> = trace
-            .samples
-            .iter()
-            .filter(|s| s.t_s >= end - super::metrics::STEADY_WINDOW_S && s.t_s < end)
-            .map(|s| s.height_m)
-            .collect();
-        if last.iter().any(|h| !h.is_finite()) {
-            return f64::NAN;
+        let last: Vec<_> =
+            trace.samples.iter().filter(|s| s.t_s >= end - super::metrics::STEADY_WINDOW_S && s.t_s < end).collect();
+        if last.iter().any(|s| !s.height_m.is_finite()) {
+            return Settling { swing_m: f64::NAN, thrust_limited: false };
         }
-        let (low, high) = last.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &z| (l.min(z), h.max(z)));
-        if high >= low {
-            swing = swing.max(high - low);
+        let (low, high) =
+            last.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), s| (l.min(s.height_m), h.max(s.height_m)));
+        if high >= low && high - low > worst.swing_m {
+            worst = Settling {
+                swing_m: high - low,
+                thrust_limited: last.iter().any(|s| s.thrust_pwm >= thrust_max_pwm - 1.0),
+            };
         }
     }
-    swing
+    worst
 }
 
 /// The worst of a set of flights: highest overshoot, SSE and MSE, and how many failed.
@@ -313,6 +334,8 @@ pub struct Worst {
     pub mse_1e4: f64,
     /// Flights that diverged or tripped the failsafe.
     pub failed: usize,
+    /// Flights that ran out of thrust.
+    pub out_of_thrust: usize,
     /// Flights that settled but overshot a whole step.
     pub overshot: usize,
     /// Flights whose take-offs never reached 90 % of the step.
@@ -323,7 +346,16 @@ pub struct Worst {
 
 /// The worst over `results`.
 pub fn worst<'a>(results: impl IntoIterator<Item = &'a SweepResult>) -> Worst {
-    let mut w = Worst { overshoot_pct: 0.0, sse_cm: 0.0, mse_1e4: 0.0, failed: 0, overshot: 0, short: 0, flights: 0 };
+    let mut w = Worst {
+        overshoot_pct: 0.0,
+        sse_cm: 0.0,
+        mse_1e4: 0.0,
+        failed: 0,
+        out_of_thrust: 0,
+        overshot: 0,
+        short: 0,
+        flights: 0,
+    };
     for r in results {
         if !r.takeoff_overshoot_pct.is_nan() {
             w.overshoot_pct = w.overshoot_pct.max(r.takeoff_overshoot_pct);
@@ -331,6 +363,7 @@ pub fn worst<'a>(results: impl IntoIterator<Item = &'a SweepResult>) -> Worst {
         w.sse_cm = w.sse_cm.max(r.takeoff_sse_cm);
         w.mse_1e4 = w.mse_1e4.max(r.takeoff_mse_1e4);
         w.failed += usize::from(r.failed());
+        w.out_of_thrust += usize::from(r.verdict() == Verdict::OutOfThrust);
         w.overshot += usize::from(r.verdict() == Verdict::OvershotStep);
         w.short += usize::from(r.verdict() == Verdict::ShortOfTarget);
         w.flights += 1;
@@ -349,7 +382,8 @@ pub fn summary_table(sweep: &Sweep, results: &[SweepResult], choices: &[Controll
     }
     let mut out = String::from(
         "| controller | motor lag (ms) | latency (ms) | worst overshoot (%) | worst SSE (cm) | worst MSE (1e-4 m^2) | \
-         diverged or failsafe | overshot a whole step | short of the step |\n|---|---|---|---|---|---|---|---|---|\n",
+         diverged or failsafe | out of thrust | overshot a whole step | short of the step |\n\
+         |---|---|---|---|---|---|---|---|---|---|\n",
     );
     for choice in choices {
         for &lag in &lags {
@@ -359,7 +393,7 @@ pub fn summary_table(sweep: &Sweep, results: &[SweepResult], choices: &[Controll
                 });
                 let w = worst(cell);
                 out.push_str(&format!(
-                    "| {} | {:.0} | {:.0} | {:.1} | {:.3} | {:.3} | {} of {} | {} | {} |\n",
+                    "| {} | {:.0} | {:.0} | {:.1} | {:.3} | {:.3} | {} of {} | {} | {} | {} |\n",
                     choice.name(),
                     lag * 1e3,
                     latency * 1e3,
@@ -368,6 +402,7 @@ pub fn summary_table(sweep: &Sweep, results: &[SweepResult], choices: &[Controll
                     w.mse_1e4,
                     w.failed,
                     w.flights,
+                    w.out_of_thrust,
                     w.overshot,
                     w.short
                 ));
@@ -477,6 +512,6 @@ mod tests {
         // linearized loop has no phase margin left, README "Robust adaptive control").
         assert!(thesis.iter().filter(|r| r.point.motor_lag_s > 0.0).all(SweepResult::failed), "{thesis:?}");
         let table = summary_table(&sweep, &thesis, &choices[1..]);
-        assert!(table.contains("| mrac-rbf | 60 | 20 |") && table.contains("| 1 of 1 | 0 | 0 |"), "{table}");
+        assert!(table.contains("| mrac-rbf | 60 | 20 |") && table.contains("| 1 of 1 | 0 | 0 | 0 |"), "{table}");
     }
 }
