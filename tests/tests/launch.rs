@@ -130,12 +130,14 @@ fn realistic_trouble_in_real_time_raises_no_false_alarm() {
     let dir = scratch("trouble");
     let profile = common::short_mission_profile_on(&dir, "realistic-trouble");
     let summary_file = dir.join("summary.json");
-    // The mission: 2 s idle, a 15 s take-off to 3 cm, a 15 s landing.
+    // The mission: 2 s idle, a 15 s take-off to 3 cm, a 15 s landing, then
+    // the next take-off, which the flight ends before (the summary scores a
+    // section the flight ended in as far as it was flown).
     let out = bus
         .command("flightstack")
         .arg("launch")
         .arg(&profile)
-        .args(["--duration", "33", "--json"])
+        .args(["--duration", "31", "--json"])
         .arg(&summary_file)
         .output()
         .unwrap();

@@ -83,7 +83,15 @@ fn run_sweep(args: &ExperimentArgs, file: &std::path::Path) -> anyhow::Result<()
             .context("progress bar template")?,
     );
     bar.set_message(format!("{} plants x {} controllers on {workers} threads", sweep.points.len(), choices.len()));
-    let results = experiment::sweep::run(&sweep, &controller, &choices, workers, &|done| bar.set_position(done as u64));
+    // Without a terminal the bar is hidden: a line per tenth instead.
+    let tenth = flights.div_ceil(10).max(1);
+    let progress = |done: usize| {
+        bar.set_position(done as u64);
+        if bar.is_hidden() && (done.is_multiple_of(tenth) || done == flights) {
+            eprintln!("{done} of {flights} flights flown");
+        }
+    };
+    let results = experiment::sweep::run(&sweep, &controller, &choices, workers, &progress);
     bar.finish_and_clear();
     println!(
         "sweep {}: {} plants from {}, mission {}, seed {}; worst over noise, ground effect, battery and mass",

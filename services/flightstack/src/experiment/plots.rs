@@ -98,15 +98,19 @@ pub fn write_plots(dir: &Path, name: &str, trace: &FlightTrace) -> anyhow::Resul
     Ok(written)
 }
 
-/// Largest overshoot drawn, percent: a diverged flight is drawn at this.
+/// Largest overshoot drawn, percent: larger ones are drawn at this.
 const PLOTTED_OVERSHOOT_LIMIT_PCT: f64 = 200.0;
 
 /// Writes `sweep.png` into `dir`: per controller, the worst take-off
 /// overshoot over every other axis against the motor lag. Returns the file.
 pub fn write_sweep_plot(dir: &Path, results: &[super::sweep::SweepResult]) -> anyhow::Result<std::path::PathBuf> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    let mut controllers: Vec<&str> = results.iter().map(|r| r.controller).collect();
-    controllers.dedup();
+    let mut controllers: Vec<&str> = Vec::new();
+    for r in results {
+        if !controllers.contains(&r.controller) {
+            controllers.push(r.controller);
+        }
+    }
     let mut lags: Vec<f64> = results.iter().map(|r| r.point.motor_lag_s).collect();
     lags.sort_by(f64::total_cmp);
     lags.dedup();
@@ -126,7 +130,7 @@ pub fn write_sweep_plot(dir: &Path, results: &[super::sweep::SweepResult]) -> an
     let file = dir.join("sweep.png");
     draw_lines(
         &file,
-        "worst take-off overshoot over the sweep's other axes (200 %: diverged)",
+        "worst take-off overshoot over the sweep's other axes (drawn at most 200 %)",
         ("motor lag (ms)", "overshoot (%)"),
         &lines,
         &[BLACK, BLUE, RED, GREEN],

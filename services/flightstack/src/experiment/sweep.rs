@@ -82,8 +82,8 @@ pub struct SweepResult {
     pub max_height_m: f64,
     /// Largest peak-to-peak height over the last second of any take-off, m.
     pub settling_swing_m: f64,
-    /// Whether the thrust command reached its limit in the last second of
-    /// the take-off with that swing.
+    /// Whether, in the last second of the take-off with that swing, the
+    /// thrust command reached its upper limit while the vehicle stayed below the command.
     pub settling_thrust_limited: bool,
     /// Controller ticks on which the failsafe supervisor acted.
     pub failsafe_ticks: usize,
@@ -105,9 +105,10 @@ pub enum Verdict {
     /// A take-off had not settled by its end: its height swung more than
     /// [`DIVERGED_SWING_M`] over the last second (or was not finite).
     Diverged,
-    /// A take-off had not settled, with the thrust command at its limit in
-    /// that last second: the vehicle ran out of thrust (a heavy vehicle on a
-    /// sagging battery), not out of stability.
+    /// A take-off had not settled, but in that last second the thrust
+    /// command touched its upper limit and the vehicle stayed below the
+    /// command: it ran out of thrust (a heavy vehicle on a sagging battery),
+    /// not out of stability (an unstable loop swings through the command).
     OutOfThrust,
     /// Settled, but a take-off overshot by more than its whole step (far off
     /// its trim, not unstable).
@@ -297,12 +298,13 @@ fn fly_one(
 struct Settling {
     /// The largest peak-to-peak height over the last second of any take-off, m (NaN: a height was not finite).
     swing_m: f64,
-    /// Whether the thrust command reached its limit in that take-off's last second.
+    /// Whether, in that take-off's last second, the thrust command touched
+    /// its upper limit while the vehicle stayed below the command.
     thrust_limited: bool,
 }
 
 /// The take-offs of `mission` in `trace`: their last seconds' largest swing,
-/// and whether the thrust then touched `thrust_max_pwm`.
+/// and whether the thrust then touched `thrust_max_pwm` with the vehicle below the command.
 fn settling(trace: &super::FlightTrace, mission: &Mission, thrust_max_pwm: f64) -> Settling {
     let mut worst = Settling { swing_m: 0.0, thrust_limited: false };
     for (_, _, end) in super::mission_sections(mission).into_iter().filter(|s| s.0 == super::SectionKind::Takeoff) {
@@ -316,7 +318,8 @@ fn settling(trace: &super::FlightTrace, mission: &Mission, thrust_max_pwm: f64) 
         if high >= low && high - low > worst.swing_m {
             worst = Settling {
                 swing_m: high - low,
-                thrust_limited: last.iter().any(|s| s.thrust_pwm >= thrust_max_pwm - 1.0),
+                thrust_limited: last.iter().any(|s| s.thrust_pwm >= thrust_max_pwm - 1.0)
+                    && last.iter().all(|s| s.height_m < s.height_cmd_m),
             };
         }
     }
