@@ -249,9 +249,9 @@ struct Judgement {
     rise_above_command_m: f64,
     /// From the fault to resting on the floor with the motors off, s (`None`: never).
     safe_after_s: Option<f64>,
-    /// Fastest downward true speed in the 50 ms before touchdown, m/s.
+    /// Fastest downward true speed in the 50 ms before a touchdown (the fastest of them), m/s.
     touchdown_speed_m_s: f64,
-    /// The true (s after the fault, z m, vertical speed m/s) of the 100 ms before touchdown.
+    /// The true (s after the fault, z m, vertical speed m/s) of the 100 ms before the fastest touchdown.
     touchdown_trace: Vec<(f64, f64, f64)>,
     /// From the first frozen tick to the last change of the adaptive weights, in control ticks.
     weight_changes_after_freeze: usize,
@@ -279,22 +279,21 @@ fn judge(outcome: &Outcome) -> Judgement {
     assert!(after.len() > 100, "too few truth samples after the fault: {}", after.len());
     let highest = after.iter().map(|t| t.position_m[2]).fold(f64::MIN, f64::max);
     let safe = after.iter().find(|t| t.on_floor == 1 && t.motor_pwm == [0; 4]).map(|t| since(t.header.timestamp_ns));
-    let touchdown = after.iter().position(|t| t.on_floor == 1);
-    let touchdown_trace = touchdown.map_or(Vec::new(), |i| {
+    // Every touchdown counts: the ground-effect cushion can throw a vehicle
+    // back up, and the second fall can be the faster one.
+    let speed_before = |i: usize, window_ns: u64| {
         let t_touch = after[i].header.timestamp_ns;
-        after[..=i]
-            .iter()
-            .filter(|t| t_touch - t.header.timestamp_ns <= 100_000_000)
+        after[..=i].iter().filter(move |t| t_touch - t.header.timestamp_ns <= window_ns)
+    };
+    let fastest_touchdown = (0..after.len())
+        .filter(|&i| after[i].on_floor == 1 && (i == 0 || after[i - 1].on_floor == 0))
+        .map(|i| (i, speed_before(i, 50_000_000).map(|t| -t.velocity_mps[2]).fold(0.0, f64::max)))
+        .max_by(|a, b| a.1.total_cmp(&b.1));
+    let touchdown_speed_m_s = fastest_touchdown.map_or(0.0, |(_, speed)| speed);
+    let touchdown_trace = fastest_touchdown.map_or(Vec::new(), |(i, _)| {
+        speed_before(i, 100_000_000)
             .map(|t| (since(t.header.timestamp_ns), t.position_m[2], t.velocity_mps[2]))
             .collect()
-    });
-    let touchdown_speed_m_s = touchdown.map_or(0.0, |i| {
-        let t_touch = after[i].header.timestamp_ns;
-        after[..=i]
-            .iter()
-            .filter(|t| t_touch - t.header.timestamp_ns <= 50_000_000)
-            .map(|t| -t.velocity_mps[2])
-            .fold(0.0, f64::max)
     });
     let mut actions: Vec<(FailsafeAction, f64)> = Vec::new();
     for state in r.failsafe.iter().filter(|s| s.header.timestamp_ns >= fault) {
@@ -331,58 +330,18 @@ fn judge(outcome: &Outcome) -> Judgement {
     }
 }
 
-/// How the touchdown speed is judged.
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum Touchdown {
-    /// Slower than 0.5 m/s, asserted.
-    Gentle,
-    /// Printed, not asserted: a blind descent from 0.5 m, open loop, meets
-    /// the ground-effect cushion at an instant no sensor tells, and in these
-    /// real-time flights touched down at 0.003 to 0.83 m/s (README,
-    /// "Safety"); the lockstep test of the same descent asserts it.
-    Reported,
-}
-
 /// Flies `fault` at `height_m`, prints the figures and checks what every
 /// fault must give: never more than 5 cm above the last command, on the
-/// floor with motors off within `safe_within_s` of the fault, and (where
-/// `touchdown` says so) a touchdown slower than 0.5 m/s.
-fn fly_and_judge(name: &str, height_m: f64, fault: Fault, safe_within_s: f64, touchdown: Touchdown) -> Judgement {
-    fly_and_judge_over(Link::SimPlant, name, height_m, fault, safe_within_s, touchdown)
+/// floor with motors off within `safe_within_s` of the fault, and every
+/// touchdown slower than 0.5 m/s.
+fn fly_and_judge(name: &str, height_m: f64, fault: Fault, safe_within_s: f64) -> Judgement {
+    fly_and_judge_over(Link::SimPlant, name, height_m, fault, safe_within_s)
 }
 
 /// [`fly_and_judge`] with the vehicle simulated by `link`.
-fn fly_and_judge_over(
-    link: Link,
-    name: &str,
-    height_m: f64,
-    fault: Fault,
-    safe_within_s: f64,
-    touchdown: Touchdown,
-) -> Judgement {
+fn fly_and_judge_over(link: Link, name: &str, height_m: f64, fault: Fault, safe_within_s: f64) -> Judgement {
     let outcome = fly(name, link, height_m, fault, safe_within_s + 2.0);
     let j = judge(&outcome);
-    if std::env::var_os("FAULT_TRACE").is_some() {
-        let r = &outcome.record;
-        let f = outcome.fault_ns;
-        let window = |from: i64, to: i64| {
-            let inside = |t: u64| (t as i64 - f as i64) >= from * 1_000_000 && (t as i64 - f as i64) < to * 1_000_000;
-            let thrust: Vec<f64> =
-                r.setpoints.iter().filter(|s| inside(s.header.timestamp_ns)).map(|s| f64::from(s.thrust_pwm)).collect();
-            let vz: Vec<f64> =
-                r.truth.iter().filter(|t| inside(t.header.timestamp_ns)).map(|t| t.velocity_mps[2]).collect();
-            println!(
-                "TRACE {from}..{to} ms: mean thrust {:.0} over {} setpoints; true vz {:.3} -> {:.3}",
-                thrust.iter().sum::<f64>() / thrust.len().max(1) as f64,
-                thrust.len(),
-                vz.first().copied().unwrap_or(f64::NAN),
-                vz.last().copied().unwrap_or(f64::NAN)
-            );
-        };
-        window(-1000, 0);
-        window(700, 1700);
-        window(1700, 2300);
-    }
     println!(
         "FAULT {name}: hover {height_m} m, {fault:?}: actions {:?}; frozen after {:?} s; rise above command {:.3} m; \
          safe after {:?} s; touchdown {:.3} m/s; weight changes while frozen {}",
@@ -397,7 +356,7 @@ fn fly_and_judge_over(
     let safe = j.safe_after_s.unwrap_or_else(|| panic!("{name}: never on the floor with motors off: {j:?}"));
     assert!(safe <= safe_within_s, "{name}: safe only {safe:.2} s after the fault");
     assert!(
-        touchdown == Touchdown::Reported || j.touchdown_speed_m_s < 0.5,
+        j.touchdown_speed_m_s < 0.5,
         "{name}: touched down at {:.2} m/s: {:?}",
         j.touchdown_speed_m_s,
         j.touchdown_trace
@@ -413,8 +372,7 @@ fn assert_mocap_fault_is_safe(name: &str, height_m: f64, fault: Fault) {
 
 /// [`assert_mocap_fault_is_safe`] with the vehicle simulated by `link`.
 fn assert_mocap_fault_is_safe_over(link: Link, name: &str, height_m: f64, fault: Fault) {
-    let touchdown = if height_m > 0.1 { Touchdown::Reported } else { Touchdown::Gentle };
-    let j = fly_and_judge_over(link, name, height_m, fault, 5.0, touchdown);
+    let j = fly_and_judge_over(link, name, height_m, fault, 5.0);
     assert!(j.freeze_after_s.is_some(), "{name}: the adaptation never froze");
     assert_eq!(j.weight_changes_after_freeze, 0, "{name}: the weights changed while frozen");
     assert!(
@@ -426,7 +384,7 @@ fn assert_mocap_fault_is_safe_over(link: Link, name: &str, height_m: f64, fault:
 
 /// A hung or dead waypointer: hold within 0.25 s, then land, safe within 5 s.
 fn assert_waypointer_fault_is_safe(name: &str, fault: Fault) {
-    let j = fly_and_judge(name, 0.5, fault, 5.0, Touchdown::Gentle);
+    let j = fly_and_judge(name, 0.5, fault, 5.0);
     let hold = j.actions.iter().find(|&&(a, _)| a == FailsafeAction::Hold);
     assert!(hold.is_some_and(|&(_, t)| t <= 0.25), "{name}: no hold within 0.25 s: {:?}", j.actions);
     assert!(j.actions.iter().any(|&(a, _)| a == FailsafeAction::Land), "{name}: no landing: {:?}", j.actions);
@@ -498,13 +456,13 @@ fn waypointer_killed_holds_then_lands() {
 #[test]
 fn controller_killed_the_plant_lands_onboard() {
     // The failsafe stream dies with the controller: only the truth judges.
-    fly_and_judge("controller-kill", 0.5, Fault::Kill("controller"), 5.0, Touchdown::Gentle);
+    fly_and_judge("controller-kill", 0.5, Fault::Kill("controller"), 5.0);
 }
 
 #[test]
 fn a_push_across_the_soft_fence_lands_where_the_vehicle_is() {
     // 0.08 N for 1 s carries the vehicle 0.3 m out (the soft fence) but not 0.6 m (the hard one).
-    let j = fly_and_judge("push-soft", 0.5, Fault::Push(0.08, 1.0), 6.0, Touchdown::Gentle);
+    let j = fly_and_judge("push-soft", 0.5, Fault::Push(0.08, 1.0), 6.0);
     assert!(j.actions.first().is_some_and(|&(a, _)| a == FailsafeAction::Land), "{:?}", j.actions);
     assert!(j.actions.iter().all(|&(a, _)| a != FailsafeAction::MotorsOff), "{:?}", j.actions);
 }

@@ -236,7 +236,7 @@ mod tests {
         highest_m: f64,
         /// From the fault to resting on the floor with motors off, s.
         safe_after_s: Option<f64>,
-        /// Downward speed just before the first touchdown, m/s.
+        /// Fastest downward speed just before a touchdown (the first or a later one), m/s.
         touchdown_speed_m_s: f64,
         /// The supervisor's actions, in order.
         actions: Vec<Action>,
@@ -277,7 +277,7 @@ mod tests {
             actions: Vec::new(),
             weights_changed_while_frozen: false,
         };
-        let (mut frozen_weights, mut touched, mut vz_before, mut sequence) = (None::<Vec<f64>>, false, 0.0, 0);
+        let (mut frozen_weights, mut was_resting, mut vz_before, mut sequence) = (None::<Vec<f64>>, false, 0.0, 0);
         let mut command = PositionCommand::default();
         for step in 0..((fault_s + 7.0) * 1000.0) as u64 {
             let t = sim.time_s();
@@ -321,10 +321,10 @@ mod tests {
             if t >= fault_s {
                 flown.highest_m = flown.highest_m.max(state.flight.position.z - ground);
                 let resting = state.contact == ContactState::Resting;
-                if resting && !touched {
-                    touched = true;
-                    flown.touchdown_speed_m_s = -vz_before;
+                if resting && !was_resting {
+                    flown.touchdown_speed_m_s = flown.touchdown_speed_m_s.max(-vz_before);
                 }
+                was_resting = resting;
                 if resting && flown.safe_after_s.is_none() && sim.motor_command() == [0; 4] {
                     flown.safe_after_s = Some(t - fault_s);
                 }
@@ -402,5 +402,23 @@ mod tests {
         let flown = hover_with_fault(0.5, 9.0, 0.3, Fate::Drop);
         assert_safe("0.3 s dropout at 0.5 m", 0.5, &flown);
         assert_eq!(flown.actions, [Action::None, Action::BlindDescent, Action::Land], "{flown:?}");
+    }
+
+    /// The thesis plant lifted by `error` of the vehicle's weight from 9 s on:
+    /// to a blind descent begun then, a hover estimate `error` too high.
+    fn hover_estimate_off_by(error: f64) -> PlantConfig {
+        let mut plant = PlantConfig::thesis_default();
+        let lift = plant.vehicle.mass_kg * 9.81 * error;
+        let push = sim_plant::effects::Push { force_n: [0.0, 0.0, lift], start_s: 9.0, duration_s: 20.0 };
+        plant.effects.push(sim_plant::effects::Effect::Push(push));
+        plant
+    }
+
+    #[test]
+    fn a_blind_descent_from_half_a_metre_lands_gently_with_the_hover_estimate_1_percent_low_to_1_5_high() {
+        for error in [-0.01, -0.005, 0.0, 0.005, 0.01, 0.015] {
+            let flown = hover(&hover_estimate_off_by(error), None, 0.5, 9.0, 10.0, Fate::Drop);
+            assert_safe(&format!("blind from 0.5 m, estimate {:+.1} % off", error * 100.0), 0.5, &flown);
+        }
     }
 }
