@@ -5,6 +5,9 @@
 //! which with motion capture is the external pose it receives. Both simulated
 //! Crazyflies fly it when the ground station's setpoints stop; pure and
 //! rate-agnostic (time is an input), so lockstep tests run the same law.
+//! The simulated Crazyflie also flies the high-level commander's `takeoff`
+//! with it: the same polynomial upwards, holding its end (a client such as
+//! the Python cflib takes off and lands this way).
 //!
 //! Gains are the firmware defaults (`platform_defaults.h`): position P 2.0
 //! 1/s (z also I 0.5), velocity P 25 and I 1 deg/(m/s) in x, y, P 25 and I 15
@@ -61,9 +64,11 @@ pub struct Estimate {
     pub yaw_rad: f64,
 }
 
-/// A land in progress: from `start` at `start_s` to `target_z_m` over `duration_s`.
+/// A land or take-off in progress: from `start` at `start_s` to `target_z_m`
+/// over `duration_s`; a land stops the motors at its end, a take-off holds it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Landing {
+    motors_off_at_end: bool,
     start_s: f64,
     duration_s: f64,
     start: Vector3<f64>,
@@ -72,6 +77,22 @@ struct Landing {
     last_s: f64,
     pos_z_integral: f64,
     vel_integral: Vector3<f64>,
+}
+
+impl Landing {
+    fn new(motors_off_at_end: bool, time_s: f64, duration_s: f64, estimate: &Estimate, target_z_m: f64) -> Self {
+        Self {
+            motors_off_at_end,
+            start_s: time_s,
+            duration_s,
+            start: estimate.position,
+            target_z_m,
+            yaw_rad: estimate.yaw_rad,
+            last_s: time_s,
+            pos_z_integral: 0.0,
+            vel_integral: Vector3::zeros(),
+        }
+    }
 }
 
 /// The onboard lander: it keeps the position estimate from every pose it
@@ -147,21 +168,25 @@ impl OnboardLand {
 
     /// Starts a land at `time_s` to `target_z_m` (m, world z) over
     /// `duration_s` (s; from [`DESCENT_SPEED_MPS`] without it), unless one is
-    /// under way: the high-level commander's `land`.
+    /// under way (a take-off under way is replaced): the high-level
+    /// commander's `land`.
     pub fn engage_to(&mut self, time_s: f64, target_z_m: f64, duration_s: Option<f64>) {
-        let (Some(estimate), None) = (self.estimate, self.landing) else { return };
+        if self.landing.is_some_and(|l| l.motors_off_at_end) {
+            return;
+        }
+        let Some(estimate) = self.estimate else { return };
         let height = (estimate.position.z - target_z_m).max(0.0);
         let duration_s = duration_s.unwrap_or_else(|| land_duration_s(height));
-        self.landing = Some(Landing {
-            start_s: time_s,
-            duration_s,
-            start: estimate.position,
-            target_z_m,
-            yaw_rad: estimate.yaw_rad,
-            last_s: time_s,
-            pos_z_integral: 0.0,
-            vel_integral: Vector3::zeros(),
-        });
+        self.landing = Some(Landing::new(true, time_s, duration_s, &estimate, target_z_m));
+    }
+
+    /// Starts a take-off at `time_s` to `target_z_m` (m, world z) over
+    /// `duration_s` (s), replacing whatever was flown, and holds its end: the
+    /// high-level commander's `takeoff`. With no pose yet there is nothing to
+    /// fly on, and nothing starts.
+    pub fn take_off_to(&mut self, time_s: f64, target_z_m: f64, duration_s: f64) {
+        let Some(estimate) = self.estimate else { return };
+        self.landing = Some(Landing::new(false, time_s, duration_s.max(MIN_DURATION_S), &estimate, target_z_m));
     }
 
     /// Ends the land: the ground station's setpoints take over again.
@@ -169,14 +194,20 @@ impl OnboardLand {
         self.landing = None;
     }
 
-    /// Whether a land is engaged (flying or finished).
+    /// Whether a land or take-off is engaged (flying, holding or finished).
     pub fn engaged(&self) -> bool {
         self.landing.is_some()
     }
 
     /// Whether the engaged land has reached its planned end at `time_s`:
-    /// the motors are off.
+    /// the motors are off (a take-off never finishes: it holds).
     pub fn finished(&self, time_s: f64) -> bool {
+        self.landing.is_some_and(|l| l.motors_off_at_end && time_s >= l.start_s + l.duration_s)
+    }
+
+    /// Whether the engaged trajectory has reached its planned end at `time_s`
+    /// (the supervisor's "trajectory finished" bit).
+    pub fn trajectory_finished(&self, time_s: f64) -> bool {
         self.landing.is_some_and(|l| time_s >= l.start_s + l.duration_s)
     }
 
@@ -320,5 +351,38 @@ mod tests {
             drift = drift.max((p.x - 0.3).hypot(p.y + 0.2));
         }
         assert!(drift < 0.02, "drifted {drift} m from where the land began");
+    }
+
+    #[test]
+    fn a_take_off_holds_its_height_and_a_land_after_it_stops_the_motors_on_the_floor() {
+        let config = PlantConfig::thesis_default();
+        let mut lander = OnboardLand::new(config.vehicle.hover_pwm(), config.floor_z_m);
+        let mut sim = Simulation::new(&config, Start::OnFloor { x: 0.0, y: 0.0, yaw: 0.0 }, 3);
+        let (mut height_held, mut highest) = (f64::NAN, f64::MIN);
+        for step in 0..9000u64 {
+            if let Some(frame) = sim.step() {
+                lander.observe(&frame);
+            }
+            let t = sim.time_s();
+            match step {
+                100 => lander.take_off_to(t, 0.3, 2.0),
+                4000 => {
+                    assert!(lander.trajectory_finished(t) && !lander.finished(t), "the take-off ended and holds");
+                    height_held = sim.plant().state().flight.position.z;
+                    lander.engage_to(t, 0.0, Some(3.0));
+                }
+                _ => {}
+            }
+            if lander.engaged() && step % 10 == 0 {
+                sim.set_command(lander.command(t));
+            }
+            highest = highest.max(sim.plant().state().flight.position.z);
+        }
+        assert!(lander.finished(sim.time_s()), "the land ended");
+        assert!((height_held - 0.3).abs() < 0.02, "held at {height_held} m");
+        assert!(highest < 0.33, "overshot to {highest} m");
+        let state = sim.plant().state();
+        assert_eq!(state.contact, crate::contact::ContactState::Resting);
+        assert_eq!(sim.motor_command(), [0; 4], "motors off after the land");
     }
 }

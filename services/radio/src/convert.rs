@@ -33,6 +33,7 @@
 //! The onboard land (`HighLevelCommander::land(height, None, duration, None)`):
 //! CRTP port 8, channel 0, `{u8 8 (COMMAND_LAND_2), u8 group, f32 height,
 //! f32 yaw, u8 useCurrentYaw, f32 duration}`; the height is a world z, m.
+//! The take-off (COMMAND_TAKEOFF_2, 7) has the same layout.
 
 use ipc_types::{AttitudeSetpoint, Pose};
 
@@ -54,7 +55,11 @@ pub const EXT_POSE_TYPE: u8 = 8;
 pub const HIGH_LEVEL_COMMANDER_PORT: u8 = 8;
 /// The high-level commander's `land` command (COMMAND_LAND_2).
 pub const COMMAND_LAND: u8 = 8;
-/// Size of the `land` payload, bytes.
+/// The high-level commander's `takeoff` command (COMMAND_TAKEOFF_2), laid out as `land`.
+pub const COMMAND_TAKEOFF: u8 = 7;
+/// The high-level commander's `stop` command: the trajectory ends, motors off.
+pub const COMMAND_STOP: u8 = 3;
+/// Size of the `land` and `takeoff` payloads, bytes.
 pub const LAND_LEN: usize = 15;
 /// The firmware parameter that selects absolute yaw in the legacy setpoint (u8, 1 = angle).
 pub const ABSOLUTE_YAW_PARAM: &str = "flightmode.stabModeYaw";
@@ -190,14 +195,15 @@ pub fn decode_external_pose(data: &[u8]) -> Option<([f32; 3], [f32; 4])> {
     Some(([f(0), f(1), f(2)], [f(3), f(4), f(5), f(6)]))
 }
 
-/// Decode a high-level commander `land` payload into its target height (m,
-/// world z) and duration (s); `None` unless it is one.
-pub fn decode_land(data: &[u8]) -> Option<(f32, f32)> {
-    if data.len() != LAND_LEN || data[0] != COMMAND_LAND {
+/// Decode a high-level commander `land` or `takeoff` payload into its
+/// command ([`COMMAND_LAND`] or [`COMMAND_TAKEOFF`]), target height (m, world
+/// z) and duration (s); `None` unless it is one.
+pub fn decode_height_move(data: &[u8]) -> Option<(u8, f32, f32)> {
+    if data.len() != LAND_LEN || ![COMMAND_LAND, COMMAND_TAKEOFF].contains(&data[0]) {
         return None;
     }
     let f = |at: usize| f32::from_le_bytes([data[at], data[at + 1], data[at + 2], data[at + 3]]);
-    Some((f(2), f(11)))
+    Some((data[0], f(2), f(11)))
 }
 
 /// Log values the other way: the firmware's `stabilizer.roll/pitch/yaw` (deg,
@@ -294,16 +300,18 @@ mod tests {
     }
 
     #[test]
-    fn the_land_payload_gives_its_height_and_duration() {
+    fn the_land_and_takeoff_payloads_give_their_height_and_duration() {
         let mut bytes = vec![8, 0];
         bytes.extend_from_slice(&0.25f32.to_le_bytes());
         bytes.extend_from_slice(&1.5f32.to_le_bytes());
         bytes.push(1);
         bytes.extend_from_slice(&2.5f32.to_le_bytes());
-        assert_eq!(decode_land(&bytes), Some((0.25, 2.5)));
-        assert_eq!(decode_land(&bytes[..14]), None);
+        assert_eq!(decode_height_move(&bytes), Some((COMMAND_LAND, 0.25, 2.5)));
+        assert_eq!(decode_height_move(&bytes[..14]), None);
         bytes[0] = 7;
-        assert_eq!(decode_land(&bytes), None, "a take-off");
+        assert_eq!(decode_height_move(&bytes), Some((COMMAND_TAKEOFF, 0.25, 2.5)));
+        bytes[0] = 4;
+        assert_eq!(decode_height_move(&bytes), None, "a go-to");
     }
 
     #[test]

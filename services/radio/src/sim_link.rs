@@ -2,21 +2,27 @@
 //!
 //! [`SimCrazyflie`] implements `crazyflie_link::ConnectionTrait`, so
 //! `Crazyflie::connect_from_link(Connection::new(Box::new(sim)), NoTocCache)`
-//! runs crazyflie-lib's real connect path against it. It answers exactly what
-//! crazyflie-lib 0.8.2 asks at connect: the protocol version (platform port,
-//! version channel), the log and parameter tables of contents (TOC info, then
-//! every item), the log reset and the memory count. Behind it runs
+//! runs crazyflie-lib's real connect path against it, and `sim-crazyflie`
+//! serves it to the Python cflib over UDP (`tests/cflib/conformance.py`).
+//! It answers what the firmware answers to both: the link service (echo,
+//! source with the firmware's "Bitcraze Crazyflie", sink), the protocol and
+//! firmware versions (platform port, version channel), the log and parameter
+//! tables of contents (version 2: TOC info, then every item), parameter reads
+//! and writes, the log reset, log blocks (version 2: create with or without
+//! its first variables, append, start, stop, delete), the memory count, and
+//! the supervisor's state bits and arming. Behind it runs
 //! `sim_plant::lockstep::Simulation` (physics, sensors and the firmware
 //! attitude law) in real time; it decodes legacy setpoints the way the
 //! firmware does (thrust locked until one zero-thrust packet and again after
 //! `notify_setpoint_stop`, below 1000 is 0,
 //! cap 60000, pitch legacy-inverted, yaw absolute or an inverted rate after
 //! `flightmode.stabModeYaw`), the commander watchdog (level after 500 ms,
-//! stop after 2 s), stop and notify-stop packets, external poses, the
-//! high-level commander's `land` (flown by `sim_plant::onboard_land` on the
-//! motion capture while external poses arrive, motors off at its end; a
-//! legacy or stop setpoint ends it, an emergency stop wins), supervisor
-//! and localization emergency stops, parameter writes, and streams the log
+//! stop after 2 s), stop and notify-stop packets, external poses and
+//! positions, the high-level commander's `takeoff`, `land` and `stop` (flown
+//! by `sim_plant::onboard_land` on the motion capture while external poses
+//! arrive; a land stops the motors at its end, a take-off holds; a legacy or
+//! stop setpoint ends them, an emergency stop wins), supervisor
+//! and localization emergency stops, and streams the log
 //! blocks it is asked for. Its motion capture goes out as NatNet frames
 //! (with any injected fault) and, when tapped, its true state is queued for
 //! the `<vehicle>/truth` stream ([`SimHandle::tap_truth`]). Every packet
@@ -48,7 +54,8 @@ use sim_plant::truth::truth;
 use tokio::sync::mpsc;
 
 use crate::convert::{
-    decode_external_pose, decode_land, legacy_thrust, LegacyPacket, COMMAND_LAND, HIGH_LEVEL_COMMANDER_PORT,
+    decode_external_pose, decode_height_move, legacy_thrust, LegacyPacket, COMMAND_LAND, COMMAND_STOP, COMMAND_TAKEOFF,
+    HIGH_LEVEL_COMMANDER_PORT,
 };
 use crate::link_status::LinkStatus;
 
@@ -75,9 +82,14 @@ const LOG_U32: u8 = 3;
 const LOG_F32: u8 = 7;
 /// Parameter type of a writable u8.
 const PARAM_U8: u8 = 0x08;
+/// The firmware's log error codes (errno values).
+const ENOENT: u8 = 2;
+const E2BIG: u8 = 7;
 
-/// The log table of contents: (group, name, type).
-const LOG_TOC: [(&str, &str, u8); 12] = [
+/// The log table of contents: (group, name, type). `fsAtt` is our attitude
+/// app's own group (`deploy/firmware/app_flightstack_attitude`): a firmware
+/// without it does not carry the app.
+const LOG_TOC: [(&str, &str, u8); 19] = [
     ("stabilizer", "roll", LOG_F32),
     ("stabilizer", "pitch", LOG_F32),
     ("stabilizer", "yaw", LOG_F32),
@@ -90,14 +102,44 @@ const LOG_TOC: [(&str, &str, u8); 12] = [
     ("motor", "m4", LOG_U32),
     ("pm", "vbat", LOG_F32),
     ("supervisor", "info", LOG_U16),
+    ("stateEstimate", "x", LOG_F32),
+    ("stateEstimate", "y", LOG_F32),
+    ("stateEstimate", "z", LOG_F32),
+    ("fsAtt", "m1", LOG_U16),
+    ("fsAtt", "m2", LOG_U16),
+    ("fsAtt", "m3", LOG_U16),
+    ("fsAtt", "m4", LOG_U16),
 ];
 
 /// The parameter table of contents: (group, name), all writable u8.
 /// `commander.enHighLevel` is kept as the firmware keeps it, deprecated and
 /// without effect: since the push-based high-level commander
 /// (crazyflie-firmware #903, deprecated in #1230) it always runs.
-const PARAM_TOC: [(&str, &str); 4] =
-    [("flightmode", "stabModeYaw"), ("stabilizer", "controller"), ("stabilizer", "stop"), ("commander", "enHighLevel")];
+/// `stabilizer.estimator` (0 auto, 1 complementary, 2 Kalman) and
+/// `kalman.resetEstimation` are stored and read back; the simulated estimate
+/// is the motion capture while external poses arrive, whichever is chosen.
+const PARAM_TOC: [(&str, &str); 6] = [
+    ("flightmode", "stabModeYaw"),
+    ("stabilizer", "controller"),
+    ("stabilizer", "stop"),
+    ("commander", "enHighLevel"),
+    ("stabilizer", "estimator"),
+    ("kalman", "resetEstimation"),
+];
+
+/// The link service's answer to a source request (`crtpservice.c`): this
+/// string, zero-padded to a whole CRTP payload. cflib asks for it before
+/// anything else and waits for it.
+const LINK_SOURCE_ANSWER: &[u8] = b"Bitcraze Crazyflie";
+/// A whole CRTP payload, bytes.
+const CRTP_MAX_DATA: usize = 30;
+/// Supervisor commands (`supervisor.c`, cflib's `supervisor.py`): the state
+/// bit field on the info channel, arming on the command channel; a reply
+/// carries the command with the high bit set.
+const SUPERVISOR_GET_STATE: u8 = 0x0C;
+const SUPERVISOR_ARM: u8 = 0x01;
+const SUPERVISOR_EMERGENCY_STOP: u8 = 0x03;
+const SUPERVISOR_REPLY: u8 = 0x80;
 
 /// The onboard estimate follows the motion capture while external poses
 /// come at most this far apart (the radio forwards them at 120 Hz).
@@ -144,10 +186,19 @@ pub enum Uplink {
     Setpoint(LegacyPacket),
     /// An external pose: position (m) and quaternion x, y, z, w.
     ExternalPose([f32; 3], [f32; 4]),
-    /// A generic stop setpoint (port 7, channel 0, type 0).
+    /// A generic stop setpoint (port 7, channel 0, type 0), or the high-level commander's stop.
     Stop,
     /// `notify_setpoint_stop` with its remain-valid time, ms.
     NotifySetpointStop(u32),
+    /// An external position without attitude (port 6, channel 0).
+    ExternalPosition([f32; 3]),
+    /// The high-level commander's `takeoff` (port 8, COMMAND_TAKEOFF_2).
+    TakeOff {
+        /// Where it climbs to, m, world z.
+        target_z_m: f32,
+        /// How long it takes, s.
+        duration_s: f32,
+    },
     /// The high-level commander's `land` (port 8, COMMAND_LAND_2).
     Land {
         /// Where it lands, m, world z.
@@ -503,9 +554,6 @@ impl State {
         let [roll, pitch, yaw] = flight.euler().map(|a| a.to_degrees() as f32);
         let rates = [flight.body_rates.x, flight.body_rates.y, flight.body_rates.z].map(|r| r.to_degrees() as f32);
         let motors = self.sim.motor_command();
-        let flying = motors.iter().any(|&m| m > 0);
-        // supervisor.info bits: can be armed, is armed, auto armed, can fly, is flying, tumbled, locked.
-        let info: u16 = 0b1111 | (u16::from(flying) << 4) | (u16::from(self.emergency || self.watchdog.stopped()) << 6);
         let mut values: Vec<Vec<u8>> = vec![
             roll.to_le_bytes().to_vec(),
             // The legacy log convention: stabilizer.pitch is inverted (positive nose up).
@@ -515,8 +563,44 @@ impl State {
         values.extend(rates.iter().map(|r| r.to_le_bytes().to_vec()));
         values.extend(motors.iter().map(|&m| u32::from(m).to_le_bytes().to_vec()));
         values.push((self.sim.plant().battery_voltage_v() as f32).to_le_bytes().to_vec());
-        values.push(info.to_le_bytes().to_vec());
+        values.push(self.supervisor_info().to_le_bytes().to_vec());
+        let estimate = self.lander.estimate().map_or([0.0; 3], |e| [e.position.x, e.position.y, e.position.z]);
+        values.extend(estimate.iter().map(|&p| (p as f32).to_le_bytes().to_vec()));
+        values.extend(motors.iter().map(|&m| m.to_le_bytes().to_vec()));
         values
+    }
+
+    /// The supervisor's state bits (`supervisor.info`): can be armed, is
+    /// armed, auto armed, can fly, is flying, tumbled, locked, crashed, then
+    /// the high-level commander's control active and trajectory finished.
+    fn supervisor_info(&self) -> u16 {
+        let flying = self.sim.motor_command().iter().any(|&m| m > 0);
+        let locked = self.emergency || self.watchdog.stopped();
+        let time_s = self.sim.time_s();
+        0b1111
+            | (u16::from(flying) << 4)
+            | (u16::from(locked) << 6)
+            | (u16::from(self.lander.engaged()) << 8)
+            | (u16::from(self.lander.trajectory_finished(time_s)) << 9)
+    }
+
+    /// Adds the log variables of a create or append packet (`{type, id u16}`
+    /// each, from `entries`) to block `block`; the firmware's error code (0,
+    /// ENOENT, E2BIG).
+    fn append_log_variables(&mut self, block: u8, entries: &[u8]) -> u8 {
+        let Some(b) = self.blocks.get_mut(&block) else { return ENOENT };
+        let size = |v: usize| if LOG_TOC[v].2 == LOG_U16 { 2 } else { 4 };
+        for entry in entries.chunks_exact(3) {
+            let id = usize::from(u16::from_le_bytes([entry[1], entry[2]]));
+            if id >= LOG_TOC.len() {
+                return ENOENT;
+            }
+            if b.variables.iter().map(|&v| size(v)).sum::<usize>() + size(id) > MAX_LOG_BLOCK_BYTES {
+                return E2BIG;
+            }
+            b.variables.push(id);
+        }
+        0
     }
 
     fn on_setpoint(&mut self, packet: LegacyPacket, now: Instant) {
@@ -631,27 +715,14 @@ impl Shared {
                         s.blocks.clear();
                         0
                     }
-                    // Create (v2).
+                    // Create (v2), with the first variables in the same packet
+                    // (cflib sends them there, crazyflie-lib appends them).
                     6 => {
                         s.blocks.insert(block, LogBlock { variables: Vec::new(), period_ms: 10, next_ms: None });
-                        0
+                        s.append_log_variables(block, data.get(2..).unwrap_or_default())
                     }
-                    // Append (v2): type, id u16.
-                    7 if data.len() >= 5 => {
-                        let id = usize::from(u16::from_le_bytes([data[3], data[4]]));
-                        match (s.blocks.get_mut(&block), LOG_TOC.get(id)) {
-                            (Some(b), Some(_)) => {
-                                let size = |v: &usize| if LOG_TOC[*v].2 == LOG_U16 { 2 } else { 4 };
-                                if b.variables.iter().map(size).sum::<usize>() + size(&id) > MAX_LOG_BLOCK_BYTES {
-                                    7 // E2BIG
-                                } else {
-                                    b.variables.push(id);
-                                    0
-                                }
-                            }
-                            _ => 2, // ENOENT
-                        }
-                    }
+                    // Append (v2): {type, id u16} each.
+                    7 => s.append_log_variables(block, data.get(2..).unwrap_or_default()),
                     // Start: period in 10 ms units.
                     3 => {
                         let time_ms = s.sim.time_ns() / 1_000_000;
@@ -662,7 +733,7 @@ impl Shared {
                                 b.next_ms = Some(time_ms + period);
                                 0
                             }
-                            None => 2,
+                            None => ENOENT,
                         }
                     }
                     // Stop.
@@ -671,14 +742,14 @@ impl Shared {
                             b.next_ms = None;
                             0
                         }
-                        None => 2,
+                        None => ENOENT,
                     },
                     // Delete.
                     2 => {
                         if s.blocks.remove(&block).is_some() {
                             0
                         } else {
-                            2
+                            ENOENT
                         }
                     }
                     _ => 1,
@@ -734,19 +805,50 @@ impl Shared {
                     record(&mut s, Uplink::ExternalPose(pos, quat));
                 }
             }
-            (HIGH_LEVEL_COMMANDER_PORT, 0, Some(COMMAND_LAND)) => {
-                if let Some((target_z_m, duration_s)) = decode_land(&data) {
+            // External position only (cflib's `extpos.send_extpos`): {f32 x, y, z}.
+            (LOCALIZATION_PORT, 0, _) if data.len() == 12 => {
+                let f = |i: usize| f32::from_le_bytes([data[4 * i], data[4 * i + 1], data[4 * i + 2], data[4 * i + 3]]);
+                s.last_external_pose = Some(now);
+                record(&mut s, Uplink::ExternalPosition([f(0), f(1), f(2)]));
+            }
+            (HIGH_LEVEL_COMMANDER_PORT, 0, Some(COMMAND_LAND | COMMAND_TAKEOFF)) => {
+                if let Some((command, target_z_m, duration_s)) = decode_height_move(&data) {
                     let time_s = s.sim.time_s();
-                    s.lander.engage_to(time_s, target_z_m.into(), Some(duration_s.into()));
-                    record(&mut s, Uplink::Land { target_z_m, duration_s });
+                    if command == COMMAND_LAND {
+                        s.lander.engage_to(time_s, target_z_m.into(), Some(duration_s.into()));
+                        record(&mut s, Uplink::Land { target_z_m, duration_s });
+                    } else {
+                        s.lander.take_off_to(time_s, target_z_m.into(), duration_s.into());
+                        record(&mut s, Uplink::TakeOff { target_z_m, duration_s });
+                    }
                 }
             }
-            (LOCALIZATION_PORT, 1, Some(3)) | (SUPERVISOR_PORT, 1, Some(3)) => {
+            // The high-level commander's stop: its trajectory ends, motors off.
+            (HIGH_LEVEL_COMMANDER_PORT, 0, Some(COMMAND_STOP)) => {
+                s.stop_setpoint(now);
+                record(&mut s, Uplink::Stop);
+            }
+            (LOCALIZATION_PORT, 1, Some(3)) | (SUPERVISOR_PORT, 1, Some(SUPERVISOR_EMERGENCY_STOP)) => {
                 s.emergency = true;
                 record(&mut s, Uplink::EmergencyStop);
             }
+            (SUPERVISOR_PORT, 0, Some(SUPERVISOR_GET_STATE)) => {
+                let mut reply = vec![SUPERVISOR_REPLY | SUPERVISOR_GET_STATE];
+                reply.extend_from_slice(&s.supervisor_info().to_le_bytes());
+                self.reply(SUPERVISOR_PORT, 0, reply);
+            }
+            // Arming: brushed Crazyflies arm themselves; success, armed.
+            (SUPERVISOR_PORT, 1, Some(SUPERVISOR_ARM)) => {
+                self.reply(SUPERVISOR_PORT, 1, vec![SUPERVISOR_REPLY | SUPERVISOR_ARM, 1, 1]);
+            }
             // Link echo (ping, bandwidth tests): the same bytes back.
             (LINK_PORT, 0, _) => self.reply(LINK_PORT, 0, data),
+            // Link source: the firmware's identification, which cflib waits for.
+            (LINK_PORT, 1, _) => {
+                let mut answer = LINK_SOURCE_ANSWER.to_vec();
+                answer.resize(CRTP_MAX_DATA, 0);
+                self.reply(LINK_PORT, 1, answer);
+            }
             _ => {}
         }
     }

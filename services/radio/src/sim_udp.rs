@@ -2,11 +2,13 @@
 //! cflib's UDP driver ([`crate::udp_link`]): the `sim-crazyflie` process, so
 //! the radio's `udp://` link is flown end to end without hardware.
 //!
-//! One client at a time: a hello (or, with no client connected, any
-//! datagram, as the Python cflib's UDP driver sends none) opens a new
-//! connection to the vehicle and closes the old one, as a reconnect does; a
-//! goodbye closes it. Datagrams from other addresses are ignored, so a
-//! scanning client does not knock a flying one off.
+//! One client at a time: a hello, a link-source request (the first packet
+//! of the Python cflib's connect; its UDP driver sends no hello) or, with no
+//! client connected, any datagram opens a new connection to the vehicle and
+//! closes the old one, as a reconnect does; a goodbye closes it. Other
+//! datagrams from other addresses are ignored. The null packet (`0xFF`,
+//! cflib's scan probe) is answered with one, whoever sends it, and opens
+//! nothing, so a scan neither connects nor knocks a flying client off.
 
 use std::net::SocketAddr;
 use std::sync::Arc;
@@ -16,6 +18,11 @@ use tokio::net::UdpSocket;
 
 use crate::sim_link::{SimCrazyflie, SimHandle};
 use crate::udp_link::{GOODBYE, HELLO, MAX_DATAGRAM};
+
+/// The null CRTP packet: cflib's UDP scan sends it and takes any answer as a Crazyflie.
+pub const NULL_PACKET: u8 = 0xFF;
+/// CRTP port and channel of the link service's source request.
+const LINK_SOURCE: (u8, u8) = (15, 1);
 
 /// The connected client: its address, its connection and the task sending the vehicle's packets to it.
 struct Client {
@@ -41,7 +48,15 @@ pub async fn serve(socket: UdpSocket, vehicle: SimHandle) -> std::io::Result<()>
         if datagram.is_empty() {
             continue;
         }
+        if datagram == [NULL_PACKET] {
+            if let Err(e) = socket.send_to(&[NULL_PACKET], from).await {
+                tracing::warn!(%from, "null packet not answered: {e}");
+            }
+            continue;
+        }
         let (hello, goodbye) = (datagram == [HELLO], datagram == [GOODBYE]);
+        let packet = Packet::from(datagram.to_vec());
+        let cflib_connects = (packet.get_port(), packet.get_channel()) == LINK_SOURCE;
         if goodbye {
             if client.as_ref().is_some_and(|c| c.addr == from) {
                 tracing::info!(%from, "client said goodbye");
@@ -49,7 +64,8 @@ pub async fn serve(socket: UdpSocket, vehicle: SimHandle) -> std::io::Result<()>
             }
             continue;
         }
-        if hello || client.is_none() {
+        let another = client.as_ref().is_some_and(|c| c.addr != from);
+        if hello || client.is_none() || (cflib_connects && another) {
             tracing::info!(%from, "client connected");
             let link = Arc::new(vehicle.connect());
             let downlink = tokio::spawn(send_downlink(link.clone(), socket.clone(), from));
@@ -60,7 +76,7 @@ pub async fn serve(socket: UdpSocket, vehicle: SimHandle) -> std::io::Result<()>
         }
         if let Some(c) = client.as_ref().filter(|c| c.addr == from) {
             // The simulated link refuses packets only once closed; the next datagram reconnects.
-            if c.link.send_packet(Packet::from(datagram.to_vec())).await.is_err() {
+            if c.link.send_packet(packet).await.is_err() {
                 client = None;
             }
         }
