@@ -15,6 +15,7 @@ pub mod forces;
 pub mod linearize;
 pub mod lockstep;
 pub mod mocap_fault;
+pub mod motive;
 pub mod natnet_encode;
 pub mod onboard_land;
 pub mod plant;

@@ -5,23 +5,25 @@
 use mocap::decode_frame;
 use nalgebra::{UnitQuaternion, Vector3};
 use sim_plant::mocap_fault::{MocapFault, MocapFaultKind};
-use sim_plant::natnet_encode::{encode_frame, FrameTiming, MotiveBody, NatNetEncoder, NATNET_VERSION};
+use sim_plant::motive::{CLOCK_HZ, STREAM_VERSION};
+use sim_plant::natnet_encode::{motive_body, NatNetEncoder};
 use sim_plant::sensors::MocapSample;
 
+/// The mocap decoder at the version and clock the simulated Motive announces.
+fn decode(datagram: &[u8]) -> mocap::FrameObservation {
+    decode_frame(datagram, STREAM_VERSION, CLOCK_HZ as f64).unwrap()
+}
+
 #[test]
-fn encoded_frames_decode_to_the_same_enu_pose() {
-    let version = natnet::Version::from_bytes(NATNET_VERSION);
+fn encoded_frames_decode_to_the_same_enu_pose_and_latency() {
     let position = Vector3::new(0.4, -1.2, 0.75);
     let attitude = UnitQuaternion::from_euler_angles(0.1, -0.2, 2.5);
-    let bodies = [
-        MotiveBody::from_enu(3, &position, &attitude, true),
-        MotiveBody::from_enu(4, &Vector3::zeros(), &UnitQuaternion::identity(), false),
-    ];
-    assert_eq!(bodies[0].position_m[1], 0.75, "Motive's y is up");
-    let timing = FrameTiming { timestamp_s: 12.5, mid_exposure_ticks: 1_000_000, transmit_ticks: 6_000_000 };
-    let frame = decode_frame(&encode_frame(42, &timing, &bodies), version, 1e9).unwrap();
-    assert_eq!(frame.frame_number, 42);
-    assert!((frame.latency_s.unwrap() - 0.005).abs() < 1e-12);
+    assert_eq!(motive_body(3, &position, &attitude, true).position[1], 0.75, "Motive's y is up");
+    let mut encoder = NatNetEncoder::new(3, 1_000_000_000, None);
+    let sample = MocapSample { capture_time_s: 12.5, delivery_time_s: 12.505, position, attitude, tracked: true };
+    let frame = decode(&encoder.datagram(&sample, 1_000_000_000 + 12_505_000_000).unwrap());
+    assert_eq!(frame.frame_number, 0);
+    assert!((frame.latency_s.unwrap() - 0.005).abs() < 1e-6, "{:?}", frame.latency_s);
     let body = frame.bodies[0];
     assert_eq!(body.id, 3);
     assert!(body.tracking_valid);
@@ -35,14 +37,14 @@ fn encoded_frames_decode_to_the_same_enu_pose() {
         body.orientation_wxyz[3],
     ));
     assert!(got.angle_to(&attitude) < 1e-5, "{got:?} vs {attitude:?}");
-    assert!(!frame.bodies[1].tracking_valid);
+    let occluded = decode(&encoder.datagram(&MocapSample { tracked: false, ..sample }, 13_600_000_000).unwrap());
+    assert!(!occluded.bodies[0].tracking_valid);
 }
 
 /// The frames of a vehicle climbing at 0.1 m/s, captured at 100 Hz for 3 s,
 /// through an encoder with `fault` from 1 s for 1 s, as the mocap process
 /// decodes them: (capture time, decoded body) of every frame sent.
 fn decoded_through(kind: MocapFaultKind) -> Vec<(f64, mocap::BodyObservation)> {
-    let version = natnet::Version::from_bytes(NATNET_VERSION);
     let fault = MocapFault { kind, start_s: 1.0, duration_s: 1.0 };
     let mut encoder = NatNetEncoder::new(7, 1_000_000_000, Some(fault));
     (0..300)
@@ -56,7 +58,7 @@ fn decoded_through(kind: MocapFaultKind) -> Vec<(f64, mocap::BodyObservation)> {
                 tracked: true,
             };
             let datagram = encoder.datagram(&sample, 1_000_000_000 + ((t + 0.005) * 1e9) as u64)?;
-            let frame = decode_frame(&datagram, version, 1e9).unwrap();
+            let frame = decode(&datagram);
             assert_eq!(frame.frame_number, i, "every capture takes a frame number");
             Some((t, frame.bodies[0]))
         })
@@ -94,7 +96,6 @@ fn faults_reach_the_mocap_decoder_as_motive_would_send_them() {
 
 #[test]
 fn occluded_frames_reach_the_mocap_decoder_untracked() {
-    let version = natnet::Version::from_bytes(NATNET_VERSION);
     let mut encoder = NatNetEncoder::new(7, 1_000_000_000, None);
     let sample = |t: f64, tracked| MocapSample {
         capture_time_s: t,
@@ -105,7 +106,7 @@ fn occluded_frames_reach_the_mocap_decoder_untracked() {
     };
     let mut decode = |s: MocapSample| {
         let datagram = encoder.datagram(&s, 1_000_000_000 + ((s.delivery_time_s) * 1e9) as u64).unwrap();
-        decode_frame(&datagram, version, 1e9).unwrap().bodies[0]
+        decode(&datagram).bodies[0]
     };
     assert!(decode(sample(0.0, true)).tracking_valid);
     let occluded = decode(sample(0.01, false));

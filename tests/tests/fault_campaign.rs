@@ -144,6 +144,7 @@ fn fly(name: &str, link: Link, height_m: f64, fault: Fault, watch_s: f64) -> Out
         _ => root.join("deploy/plants/thesis-ground-effect.toml"),
     };
     let listen = format!("127.0.0.1:{}", common::free_udp_port());
+    let command_port = common::free_udp_port().to_string();
     let stop = Arc::new(AtomicBool::new(false));
     let collector = collect(bus.prefix.clone(), stop.clone());
     std::thread::sleep(Duration::from_millis(200));
@@ -157,13 +158,16 @@ fn fly(name: &str, link: Link, height_m: f64, fault: Fault, watch_s: f64) -> Out
         }
     };
     sim.arg("--plant").arg(&plant).args(["--natnet-target", &listen]);
+    sim.args(["--natnet-command", &format!("127.0.0.1:{command_port}")]);
     if let Fault::Natnet(kind, for_s) = fault {
         sim.args(["--mocap-fault", kind, "--mocap-fault-at-s", &NATNET_FAULT_AT_S.to_string()]);
         sim.args(["--mocap-fault-for-s", &for_s.to_string()]);
     }
     let started = Instant::now();
     let plant_process = Running::spawn(&mut sim);
-    let mocap = Running::spawn(bus.command("mocap").args(["--listen", &listen, "--server", "127.0.0.1"]));
+    let mut mocap = bus.command("mocap");
+    mocap.args(["--listen", &listen, "--server", "127.0.0.1", "--command-port", &command_port]);
+    let mocap = Running::spawn(&mut mocap);
     let mut controller = bus.command("controller");
     controller.args(["--controller", "mrac-rbf", "--controller-config"]);
     controller.arg(root.join("deploy/controllers/thesis.toml")).arg("--plant").arg(&plant);

@@ -66,6 +66,10 @@ fn launch_flies_records_and_tails_every_stream() {
     assert!((rate("pose") - 120.0).abs() <= 3.0, "pose {}", rate("pose"));
     assert!(summary["processes"].as_array().unwrap().iter().all(|p| p["ok"] == true), "{summary:#}");
     assert_eq!(summary["processes"].as_array().unwrap().len(), 5);
+    // mocap ran the NatNet handshake with the simulated Motive, and the summary says what it negotiated.
+    let mocap = summary["processes"].as_array().unwrap().iter().find(|p| p["name"] == "cf1/mocap").unwrap();
+    let negotiated = mocap["notes"][0].as_str().unwrap_or_default();
+    assert!(negotiated.starts_with("NatNet 4.1") && negotiated.contains("camera clock 10000000 Hz"), "{mocap:#}");
 
     // The take-off's rise time against lockstep's for the same span.
     let vehicle = &summary["vehicles"]["cf1"];

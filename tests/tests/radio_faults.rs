@@ -58,7 +58,11 @@ impl RadioFlight {
         let listen = format!("127.0.0.1:{port}");
         let (uplink_log, recording) = (dir.join("uplink.jsonl"), dir.join("flight.mcap"));
         let recorder = Running::spawn(bus.command("recorder").arg("--out").arg(&recording));
-        let mocap = Running::spawn(bus.command("mocap").args(["--listen", &listen, "--server", "127.0.0.1"]));
+        let command_port = common::free_udp_port().to_string();
+        let natnet_command = format!("127.0.0.1:{command_port}");
+        let mut mocap = bus.command("mocap");
+        mocap.args(["--listen", &listen, "--server", "127.0.0.1", "--command-port", &command_port]);
+        let mocap = Running::spawn(&mut mocap);
         let waypointer =
             Running::spawn(bus.command("waypointer").arg("--mission").arg(root.join("deploy/missions").join(mission)));
         let controller = Running::spawn(
@@ -70,7 +74,15 @@ impl RadioFlight {
         );
         let mut others = vec![mocap, waypointer, recorder];
         let simulated = |command: &mut std::process::Command| {
-            command.args(["--natnet-target", &listen, "--rigid-body-id", "1", "--plant"]);
+            command.args([
+                "--natnet-target",
+                &listen,
+                "--natnet-command",
+                &natnet_command,
+                "--rigid-body-id",
+                "1",
+                "--plant",
+            ]);
             command.arg(&plant).arg("--sim-uplink-log").arg(&uplink_log);
         };
         let mut radio = bus.command("radio");

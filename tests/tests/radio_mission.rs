@@ -24,9 +24,10 @@ fn profile(dir: &Path, radio: Option<&str>) -> std::path::PathBuf {
          controller_config = \"{root}/deploy/controllers/thesis.toml\"\n\
          mission = \"{root}/deploy/missions/ground-effect-cycles.toml\"\n\
          plant = \"{root}/deploy/plants/thesis-ground-effect.toml\"\n{link}\
-         [vehicle.mocap]\nlisten = \"127.0.0.1:{port}\"\n",
+         [vehicle.mocap]\nlisten = \"127.0.0.1:{port}\"\ncommand_port = {command_port}\n",
         root = root.display(),
         port = common::free_udp_port(),
+        command_port = common::free_udp_port(),
     );
     std::fs::write(&file, text).unwrap();
     file

@@ -1,12 +1,14 @@
 //! Motion capture from OptiTrack Motive: decoding NatNet frame-of-data
 //! datagrams ([`decode`]), the Y-up to ENU conversion ([`frames`]), and the
-//! UDP socket with its server filter ([`socket`]). The `mocap` binary turns
+//! UDP socket with its server filter ([`socket`]), the command-port handshake
+//! ([`handshake`]). The `mocap` binary turns
 //! them into `<vehicle>/pose` samples.
 
 #![warn(missing_docs)]
 
 pub mod decode;
 pub mod frames;
+pub mod handshake;
 pub mod socket;
 
 pub use decode::{decode_frame, BodyObservation, DecodeError, FrameObservation};

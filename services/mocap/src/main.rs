@@ -1,14 +1,18 @@
-//! `mocap`: receives OptiTrack NatNet frames over UDP (unicast or multicast)
-//! from the configured server only, converts Motive's Y-up frame to world
-//! ENU, marks untracked bodies, and publishes `<vehicle>/pose`.
+//! `mocap`: connects to OptiTrack Motive's command port (NAT_CONNECT, and
+//! SERVERINFO names the NatNet version and camera clock; keep-alives every
+//! second), receives its NatNet frames over UDP (unicast or multicast) from
+//! the configured server only, converts Motive's Y-up frame to world ENU,
+//! marks untracked bodies, and publishes `<vehicle>/pose`. A pinned version
+//! skips the handshake, for a server that cannot answer one.
 
 use std::io::ErrorKind;
-use std::net::{IpAddr, Ipv4Addr, SocketAddr};
+use std::net::{IpAddr, Ipv4Addr, SocketAddr, SocketAddrV4};
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use clap::Parser;
 use ipc_types::{monotonic_now_ns, node_with_prefix, open_publisher, Pose, ProcessState, SampleHeader};
+use mocap::handshake::{self, HANDSHAKE_TIMEOUT};
 use mocap::{decode_frame, socket};
 
 /// Command line of the `mocap` process.
@@ -32,19 +36,41 @@ struct Args {
     /// Address of the Motive server; datagrams from any other source are ignored.
     #[arg(long, default_value = "127.0.0.1")]
     server: IpAddr,
-    /// NatNet protocol version the server streams, major.minor.
-    #[arg(long, default_value = "3.1")]
-    natnet_version: String,
-    /// The server's camera clock, ticks per second (for the latency).
-    #[arg(long, default_value_t = 1e9)]
-    clock_hz: f64,
+    /// Motive's command port on the server (Settings > Streaming: Command Port).
+    #[arg(long, default_value_t = 1510)]
+    command_port: u16,
+    /// Pins the NatNet version the server streams (major.minor: 3.0, 3.1,
+    /// 4.0, 4.1) and skips the handshake, for a server that cannot answer
+    /// one; without it, SERVERINFO says.
+    #[arg(long)]
+    natnet_version: Option<String>,
+    /// Pins the server's camera clock, ticks per second (for the latency);
+    /// without it, SERVERINFO's, or 1 GHz with a pinned version.
+    #[arg(long)]
+    clock_hz: Option<f64>,
 }
 
 fn main() -> anyhow::Result<()> {
     runtime::init_logging();
     runtime::shutdown::install();
     let args = Args::parse();
-    let version = parse_version(&args.natnet_version)?;
+    let (version, clock_hz, mut session) = match &args.natnet_version {
+        Some(pinned) => (parse_version(pinned)?, args.clock_hz.unwrap_or(1e9), None),
+        None => {
+            let IpAddr::V4(server) = args.server else {
+                anyhow::bail!("--server {}: the NatNet handshake needs an IPv4 address", args.server)
+            };
+            let command = SocketAddrV4::new(server, args.command_port);
+            let (session, negotiated) = handshake::connect(args.interface, command, HANDSHAKE_TIMEOUT)?;
+            let clock_hz = args.clock_hz.unwrap_or(negotiated.clock_hz as f64);
+            // A line `flightstack launch` puts in its summary.
+            println!(
+                "SUMMARY: NatNet {} from {} {} at {command}, camera clock {clock_hz} Hz",
+                negotiated.version, negotiated.application, negotiated.server_version
+            );
+            (negotiated.version, clock_hz, Some(session))
+        }
+    };
     let node = node_with_prefix("mocap", None)?;
     let publisher = open_publisher::<Pose>(&node, &args.vehicle.name)?;
     let mut heartbeat = runtime::HeartbeatSender::open(&node, &args.vehicle.name, "mocap")?;
@@ -59,6 +85,9 @@ fn main() -> anyhow::Result<()> {
     while !runtime::shutdown::requested() {
         // Every datagram and every receive timeout: a silent server is no hung process.
         heartbeat.beat(ProcessState::Running);
+        if let Some(session) = session.as_mut() {
+            session.keep_alive(Instant::now());
+        }
         let (len, from) = match socket.recv_from(&mut buf) {
             Ok(received) => received,
             Err(e) if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut | ErrorKind::Interrupted) => {
@@ -74,7 +103,7 @@ fn main() -> anyhow::Result<()> {
             }
             continue;
         }
-        let frame = match decode_frame(&buf[..len], version, args.clock_hz) {
+        let frame = match decode_frame(&buf[..len], version, clock_hz) {
             Ok(frame) => frame,
             Err(e) => {
                 tracing::warn!(%from, len, "dropped datagram: {e}");

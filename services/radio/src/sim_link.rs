@@ -46,8 +46,7 @@ use crazyflie_link::{ConnectionStatus, ConnectionTrait, Packet, RadioLinkStatist
 use ipc_types::{monotonic_now_ns, SampleHeader, SimTruth};
 use sim_plant::commander_watchdog::{CommanderWatchdog, MOTORS_OFF};
 use sim_plant::lockstep::{steps_per_sample, Simulation, Start};
-use sim_plant::mocap_fault::MocapFault;
-use sim_plant::natnet_encode::NatNetEncoder;
+use sim_plant::motive::MotiveStream;
 use sim_plant::onboard_land::OnboardLand;
 use sim_plant::plant_file::PlantConfig;
 use sim_plant::truth::truth;
@@ -144,29 +143,6 @@ const SUPERVISOR_REPLY: u8 = 0x80;
 /// The onboard estimate follows the motion capture while external poses
 /// come at most this far apart (the radio forwards them at 120 Hz).
 const EXTERNAL_POSE_TIMEOUT: Duration = Duration::from_millis(50);
-
-/// The simulated motion capture: NatNet frames over UDP, like Motive (as the `sim-plant` process serves them).
-pub struct NatNetOut {
-    socket: std::net::UdpSocket,
-    target: std::net::SocketAddr,
-    encoder: NatNetEncoder,
-}
-
-impl NatNetOut {
-    /// Frames of rigid body `rigid_body_id` to `target`, sent from an
-    /// ephemeral loopback port, with `fault` injected.
-    pub fn new(target: std::net::SocketAddr, rigid_body_id: i32, fault: Option<MocapFault>) -> std::io::Result<Self> {
-        let socket = std::net::UdpSocket::bind("127.0.0.1:0")?;
-        Ok(Self { socket, target, encoder: NatNetEncoder::new(rigid_body_id, monotonic_now_ns(), fault) })
-    }
-
-    fn send(&mut self, frame: &sim_plant::sensors::MocapSample) {
-        let Some(datagram) = self.encoder.datagram(frame, monotonic_now_ns()) else { return };
-        if let Err(e) = self.socket.send_to(&datagram, self.target) {
-            tracing::warn!("NatNet frame not sent: {e}");
-        }
-    }
-}
 
 /// How many true states [`SimHandle::take_truth`] keeps between takes (5 s at 200 Hz); older ones are dropped.
 pub const KEPT_TRUTH: usize = 1000;
@@ -272,7 +248,7 @@ struct State {
     held: VecDeque<(u64, Packet)>,
     /// The link is back and `held` is being delivered: new packets queue behind it.
     draining: bool,
-    natnet: Option<NatNetOut>,
+    natnet: Option<MotiveStream>,
     truth: Option<TruthTap>,
 }
 
@@ -420,7 +396,7 @@ impl SimCrazyflie {
     }
 
     /// As [`SimCrazyflie::new`], serving motion capture as NatNet frames through `natnet`.
-    pub fn with_natnet(plant: &PlantConfig, seed: u64, natnet: Option<NatNetOut>) -> (Self, SimHandle) {
+    pub fn with_natnet(plant: &PlantConfig, seed: u64, natnet: Option<MotiveStream>) -> (Self, SimHandle) {
         let state = State {
             sim: Simulation::new(plant, Start::OnFloor { x: 0.0, y: 0.0, yaw: 0.0 }, seed),
             physics_hz: plant.physics_rate_hz,
@@ -488,7 +464,7 @@ fn run_physics(vehicle: std::sync::Weak<Shared>) {
                     s.lander.observe(&frame);
                 }
                 if let (Some(frame), Some(natnet)) = (frame, s.natnet.as_mut()) {
-                    natnet.send(&frame);
+                    natnet.send(&frame, monotonic_now_ns());
                 }
                 s.steps += 1;
                 s.sample_truth();

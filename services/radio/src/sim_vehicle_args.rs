@@ -6,9 +6,10 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use sim_plant::mocap_fault::MocapFaultArgs;
+use sim_plant::motive::MotiveStream;
 use sim_plant::plant_file::PlantConfig;
 
-use crate::sim_link::{NatNetOut, SimCrazyflie, SimHandle};
+use crate::sim_link::{SimCrazyflie, SimHandle};
 
 /// How to build the simulated Crazyflie.
 #[derive(Debug, Clone, clap::Args)]
@@ -19,6 +20,10 @@ pub struct SimVehicleArgs {
     /// Simulated Crazyflie: where its motion capture sends NatNet frames, like Motive (none without it).
     #[arg(long)]
     pub natnet_target: Option<SocketAddr>,
+    /// Simulated Crazyflie: its Motive's command port (NAT_CONNECT answered
+    /// with SERVERINFO; unicast frames then go only to a connected client).
+    #[arg(long)]
+    pub natnet_command: Option<SocketAddr>,
     /// Simulated Crazyflie: seed of the sensor noise.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -42,7 +47,18 @@ impl SimVehicleArgs {
         };
         let fault = self.mocap_fault.fault().map_err(anyhow::Error::msg)?;
         let natnet = match self.natnet_target {
-            Some(target) => Some(NatNetOut::new(target, rigid_body_id.max(1), fault).context("NatNet socket")?),
+            Some(target) => {
+                let bind = "127.0.0.1:0".parse().expect("a socket address");
+                let stream = MotiveStream::open(
+                    bind,
+                    target,
+                    self.natnet_command,
+                    rigid_body_id.max(1),
+                    ipc_types::monotonic_now_ns(),
+                    fault,
+                );
+                Some(stream.with_context(|| format!("NatNet sockets (command port {:?})", self.natnet_command))?)
+            }
             None => None,
         };
         let (link, handle) = SimCrazyflie::with_natnet(&plant, self.seed, natnet);

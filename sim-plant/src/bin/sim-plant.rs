@@ -9,7 +9,7 @@
 //! high-level commander would (`onboard_land`; `--no-onboard-land` leaves it
 //! to the commander watchdog).
 
-use std::net::{SocketAddr, UdpSocket};
+use std::net::SocketAddr;
 use std::path::PathBuf;
 
 use anyhow::Context;
@@ -23,7 +23,7 @@ use runtime::DeadlineTimer;
 use sim_plant::commander_watchdog::CommanderWatchdog;
 use sim_plant::lockstep::{steps_per_sample, Simulation, Start};
 use sim_plant::mocap_fault::MocapFaultArgs;
-use sim_plant::natnet_encode::NatNetEncoder;
+use sim_plant::motive::MotiveStream;
 use sim_plant::onboard_land::{OnboardLand, ENGAGE_AFTER_NS};
 use sim_plant::plant_file::PlantConfig;
 use sim_plant::truth::{truth, DEFAULT_TRUTH_HZ};
@@ -43,6 +43,11 @@ struct Args {
     /// Local address the NatNet frames are sent from (the "server" address).
     #[arg(long, default_value = "127.0.0.1:0")]
     natnet_bind: SocketAddr,
+    /// The simulated Motive's command port (NAT_CONNECT answered with
+    /// SERVERINFO: NatNet 4.1, a 10 MHz clock); unicast frames then go out
+    /// only to a connected client. Without it, frames go out unasked.
+    #[arg(long)]
+    natnet_command: Option<SocketAddr>,
     /// Streaming id of the vehicle's rigid body.
     #[arg(long, default_value_t = 1)]
     rigid_body_id: i32,
@@ -98,16 +103,31 @@ fn main() -> anyhow::Result<()> {
     let telemetry_out = open_publisher::<VehicleTelemetry>(&node, &args.vehicle.name)?;
     let truth_out = open_publisher::<SimTruth>(&node, &args.vehicle.name)?;
     let mut heartbeat = runtime::HeartbeatSender::open(&node, &args.vehicle.name, "sim-plant")?;
-    let socket = UdpSocket::bind(args.natnet_bind).with_context(|| format!("bind {}", args.natnet_bind))?;
-    tracing::info!(physics_hz, mocap_hz = plant.mocap.rate_hz, natnet = %args.natnet_target, "simulating in real time");
+    let start_ns = monotonic_now_ns();
+    let mut natnet = MotiveStream::open(
+        args.natnet_bind,
+        args.natnet_target,
+        args.natnet_command,
+        args.rigid_body_id,
+        start_ns,
+        mocap_fault,
+    )
+    .with_context(|| {
+        format!("NatNet sockets (frames from {}, command port {:?})", args.natnet_bind, args.natnet_command)
+    })?;
+    tracing::info!(
+        physics_hz,
+        mocap_hz = plant.mocap.rate_hz,
+        natnet = %args.natnet_target,
+        command = ?args.natnet_command,
+        "simulating in real time"
+    );
     if let Some(fault) = mocap_fault {
         tracing::warn!(?fault, "fault injection: motion capture");
     }
 
     let mut sim = Simulation::new(&plant, Start::OnFloor { x: 0.0, y: 0.0, yaw: 0.0 }, args.seed);
     let mut timer = DeadlineTimer::at_rate_hz(f64::from(physics_hz));
-    let start_ns = monotonic_now_ns();
-    let mut natnet = NatNetEncoder::new(args.rigid_body_id, start_ns, mocap_fault);
     let (mut steps, mut frames, mut sent_telemetry, mut sent_truth) = (0u64, 0u64, 0u64, 0u64);
     let mut command = AttitudeCommand { euler: [0.0; 3], thrust_pwm: 0.0 };
     let mut last_setpoint_ns: Option<u64> = None;
@@ -139,10 +159,7 @@ fn main() -> anyhow::Result<()> {
             if let Some(frame) = &frame {
                 lander.observe(frame);
             }
-            if let Some(datagram) = frame.and_then(|frame| natnet.datagram(&frame, monotonic_now_ns())) {
-                if let Err(e) = socket.send_to(&datagram, args.natnet_target) {
-                    tracing::warn!("NatNet frame not sent: {e}");
-                }
+            if frame.is_some_and(|frame| natnet.send(&frame, monotonic_now_ns())) {
                 frames += 1;
             }
             steps += 1;

@@ -199,9 +199,10 @@ pub fn short_mission_profile_on(dir: &Path, plant: &str) -> PathBuf {
              controller_config = \"{root}/deploy/controllers/thesis.toml\"\n\
              mission = \"{root}/deploy/missions/ground-effect-short.toml\"\n\
              plant = \"{root}/deploy/plants/{plant}.toml\"\n\
-             [vehicle.mocap]\nlisten = \"127.0.0.1:{port}\"\n",
+             [vehicle.mocap]\nlisten = \"127.0.0.1:{port}\"\ncommand_port = {command_port}\n",
             root = root.display(),
-            port = free_udp_port()
+            port = free_udp_port(),
+            command_port = free_udp_port()
         ),
     )
     .unwrap();

@@ -54,9 +54,20 @@ fn vehicle_processes(v: &VehicleProfile) -> Vec<(&'static str, Vec<String>)> {
         v.mocap_server.to_string(),
         "--rigid-body-id".into(),
         v.rigid_body_id.to_string(),
+        "--command-port".into(),
+        v.mocap_command_port.to_string(),
     ];
     if let Some(group) = v.mocap_multicast {
         mocap.extend(["--multicast".into(), group.to_string()]);
+    }
+    // The simulated Motive answers the handshake unless the version is pinned
+    // (then nobody connects, and it streams unasked).
+    let mut natnet_command = Vec::new();
+    match &v.natnet_version {
+        Some(pinned) => mocap.extend(["--natnet-version".into(), pinned.clone()]),
+        None => {
+            natnet_command = vec!["--natnet-command".into(), format!("{}:{}", v.mocap_server, v.mocap_command_port)]
+        }
     }
     let mut controller = vec![
         "--vehicle".into(),
@@ -95,12 +106,13 @@ fn vehicle_processes(v: &VehicleProfile) -> Vec<(&'static str, Vec<String>)> {
                     "--seed".into(),
                     v.seed.to_string(),
                 ]);
+                radio.extend(natnet_command);
             }
             ("radio", radio)
         }
         None => (
             "sim-plant",
-            vec![
+            [
                 "--vehicle".into(),
                 v.name.clone(),
                 "--plant".into(),
@@ -113,7 +125,10 @@ fn vehicle_processes(v: &VehicleProfile) -> Vec<(&'static str, Vec<String>)> {
                 v.rigid_body_id.to_string(),
                 "--seed".into(),
                 v.seed.to_string(),
-            ],
+            ]
+            .into_iter()
+            .chain(natnet_command)
+            .collect(),
         ),
     };
     vec![
@@ -227,6 +242,7 @@ pub fn run(options: &LaunchOptions) -> anyhow::Result<bool> {
             criticality: Criticality::of(&p.binary),
             ended_early_at_s,
             hangs: liveness.episodes(&p.label),
+            notes: p.notes(),
         })
         .collect();
     let summary = Summary {

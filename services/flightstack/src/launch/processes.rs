@@ -7,6 +7,7 @@ use std::io::{BufRead, BufReader, Read};
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context};
@@ -63,11 +64,17 @@ pub struct Launched {
     pub binary: String,
     child: Child,
     status: Option<ExitStatus>,
+    notes: Arc<Mutex<Vec<String>>>,
 }
+
+/// A line a process prints with this prefix goes into the launch summary
+/// (what `mocap` negotiated with Motive, say), and to stderr like any other.
+pub const SUMMARY_PREFIX: &str = "SUMMARY: ";
 
 impl Launched {
     /// Starts `binary` from `dir` with `args`, forwarding its stdout and
-    /// stderr line by line to stderr as `[label] line`.
+    /// stderr line by line to stderr as `[label] line` and keeping its
+    /// [`SUMMARY_PREFIX`] lines.
     pub fn start(dir: &Path, binary: &str, label: String, args: &[String]) -> anyhow::Result<Self> {
         let mut command = Command::new(dir.join(binary));
         command.args(args).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped());
@@ -80,9 +87,15 @@ impl Launched {
             });
         }
         let mut child = command.spawn().with_context(|| format!("start {}", dir.join(binary).display()))?;
-        forward(child.stdout.take(), label.clone());
-        forward(child.stderr.take(), label.clone());
-        Ok(Self { label, binary: binary.to_owned(), child, status: None })
+        let notes = Arc::new(Mutex::new(Vec::new()));
+        forward(child.stdout.take(), label.clone(), notes.clone());
+        forward(child.stderr.take(), label.clone(), notes.clone());
+        Ok(Self { label, binary: binary.to_owned(), child, status: None, notes })
+    }
+
+    /// The [`SUMMARY_PREFIX`] lines it printed so far, without the prefix.
+    pub fn notes(&self) -> Vec<String> {
+        self.notes.lock().unwrap_or_else(|e| e.into_inner()).clone()
     }
 
     /// Its process id.
@@ -133,11 +146,15 @@ impl Drop for Launched {
     }
 }
 
-/// Forwards `pipe`'s lines to stderr as `[label] line` on a thread of its own.
-fn forward(pipe: Option<impl Read + Send + 'static>, label: String) {
+/// Forwards `pipe`'s lines to stderr as `[label] line` on a thread of its
+/// own, keeping the text of its [`SUMMARY_PREFIX`] lines in `notes`.
+fn forward(pipe: Option<impl Read + Send + 'static>, label: String, notes: Arc<Mutex<Vec<String>>>) {
     let Some(pipe) = pipe else { return };
     std::thread::spawn(move || {
         for line in BufReader::new(pipe).lines().map_while(Result::ok) {
+            if let Some(note) = line.strip_prefix(SUMMARY_PREFIX) {
+                notes.lock().unwrap_or_else(|e| e.into_inner()).push(note.to_owned());
+            }
             eprintln!("[{label}] {line}");
         }
     });

@@ -46,6 +46,14 @@ struct MocapFile {
     #[serde(default = "localhost")]
     server: IpAddr,
     multicast: Option<Ipv4Addr>,
+    #[serde(default = "motive_command_port")]
+    command_port: u16,
+    natnet_version: Option<String>,
+}
+
+/// Motive's default command port.
+fn motive_command_port() -> u16 {
+    1510
 }
 
 fn default_rigid_body() -> i32 {
@@ -91,6 +99,12 @@ pub struct VehicleProfile {
     pub mocap_server: IpAddr,
     /// The multicast group, if Motive multicasts.
     pub mocap_multicast: Option<Ipv4Addr>,
+    /// Motive's command port on `mocap_server` (the handshake; in simulation
+    /// the simulated Motive's).
+    pub mocap_command_port: u16,
+    /// A pinned NatNet version (major.minor) instead of the handshake, for a
+    /// server that cannot answer one.
+    pub natnet_version: Option<String>,
     /// The box and speed limit the vehicle must keep to, if any.
     pub geofence: Option<Geofence>,
 }
@@ -122,6 +136,19 @@ impl Profile {
         for (i, v) in vehicles.iter().enumerate() {
             if vehicles[..i].iter().any(|w| w.name == v.name || w.mocap_listen == v.mocap_listen) {
                 bail!("profile {}: vehicle[{i}]: name and mocap.listen must differ between vehicles", file.display());
+            }
+            // Each simulated vehicle serves its own simulated Motive's command port.
+            let serves_motive = |w: &VehicleProfile| {
+                w.natnet_version.is_none() && w.radio.as_deref().is_none_or(|uri| uri.starts_with("sim://"))
+            };
+            if serves_motive(v)
+                && vehicles[..i].iter().any(|w| serves_motive(w) && w.mocap_command_port == v.mocap_command_port)
+            {
+                bail!(
+                    "profile {}: vehicle[{i}]: mocap.command_port must differ between simulated vehicles \
+                     (each simulates its own Motive)",
+                    file.display()
+                );
             }
         }
         Ok(Self { source: file.to_owned(), vehicles })
@@ -170,6 +197,8 @@ fn resolve(v: VehicleFile, dir: &Path) -> anyhow::Result<VehicleProfile> {
         mocap_listen: v.mocap.listen,
         mocap_server: v.mocap.server,
         mocap_multicast: v.mocap.multicast,
+        mocap_command_port: v.mocap.command_port,
+        natnet_version: v.mocap.natnet_version,
         geofence: v.geofence,
     })
 }
@@ -277,5 +306,25 @@ mod tests {
         );
         let error = format!("{:#}", Profile::load(&bad_controller).unwrap_err());
         assert!(error.contains("vehicle[0]") && error.contains("`controller`") && error.contains("lqr"), "{error}");
+    }
+
+    #[test]
+    fn two_simulated_vehicles_on_one_command_port_are_refused() {
+        let root = crate::cli::repository_root();
+        let vehicle = |name: &str, port: u16, command_port: u16| {
+            format!(
+                "[[vehicle]]\nname = \"{name}\"\ncontroller = \"pid\"\nmission = \"{}\"\nplant = \"{}\"\n\
+                 mocap = {{ listen = \"127.0.0.1:{port}\", command_port = {command_port} }}\n",
+                root.join("deploy/missions/box.toml").display(),
+                root.join("deploy/plants/thesis-ground-effect.toml").display()
+            )
+        };
+        let clash = write("command-clash", &(vehicle("cf1", 1511, 1510) + &vehicle("cf2", 1521, 1510)));
+        let error = format!("{:#}", Profile::load(&clash).unwrap_err());
+        assert!(error.contains("vehicle[1]") && error.contains("mocap.command_port"), "{error}");
+        let apart = write("command-apart", &(vehicle("cf1", 1511, 1510) + &vehicle("cf2", 1521, 1520)));
+        let profile = Profile::load(&apart).unwrap();
+        assert_eq!(profile.vehicles[1].mocap_command_port, 1520);
+        assert_eq!(profile.vehicles[0].natnet_version, None, "the handshake by default");
     }
 }

@@ -73,6 +73,9 @@ pub struct ProcessSummary {
     pub ended_early_at_s: Option<f64>,
     /// The times its heartbeat stopped (hung, e.g. SIGSTOP).
     pub hangs: Vec<HangEpisode>,
+    /// What it reported for the summary (e.g. `mocap`: the NatNet version
+    /// and camera clock negotiated with Motive).
+    pub notes: Vec<String>,
 }
 
 /// Everything `launch --json` writes.
@@ -184,6 +187,9 @@ pub fn print(summary: &Summary) {
         }
     }
     for p in &summary.processes {
+        for note in &p.notes {
+            println!("{}: {note}", p.name);
+        }
         for hang in &p.hangs {
             let lasted = hang.duration_s.map_or("until the end".to_owned(), |d| format!("for {d:.2} s"));
             println!("process {} hung at {:.2} s, silent {lasted}", p.name, hang.detected_at_s);

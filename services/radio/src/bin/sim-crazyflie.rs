@@ -2,7 +2,8 @@
 //! attitude law, log and parameter tables) served over UDP the way a
 //! firmware SITL serves the Python cflib's UDP driver, so `radio --uri
 //! udp://127.0.0.1:19850` (or cfclient) flies it. Sends NatNet frames like
-//! Motive with `--natnet-target`.
+//! Motive with `--natnet-target` (answering a NatNet handshake on
+//! `--natnet-command`).
 
 use std::net::SocketAddr;
 use std::time::Duration;
