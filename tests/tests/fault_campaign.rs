@@ -487,15 +487,21 @@ fn a_push_across_the_hard_fence_stops_the_motors() {
 #[test]
 fn over_the_radio_mocap_frozen_or_killed_lands_blind() {
     for height in [0.5, 0.03] {
-        let name = format!("radio-mocap-stop-{}cm", (height * 100.0f64).round());
-        assert_mocap_fault_is_safe_over(Link::Radio, &name, height, Fault::Stop("mocap", 3.0));
+        let cm = (height * 100.0f64).round();
+        assert_mocap_fault_is_safe_over(
+            Link::Radio,
+            &format!("radio-mocap-stop-{cm}cm"),
+            height,
+            Fault::Stop("mocap", 3.0),
+        );
+        assert_mocap_fault_is_safe_over(Link::Radio, &format!("radio-mocap-kill-{cm}cm"), height, Fault::Kill("mocap"));
     }
-    assert_mocap_fault_is_safe_over(Link::Radio, "radio-mocap-kill", 0.5, Fault::Kill("mocap"));
 }
 
 #[test]
 fn over_the_radio_motive_untracked_nan_or_jumping_lands_blind() {
-    for kind in ["untracked", "nan", "jump"] {
-        assert_mocap_fault_is_safe_over(Link::Radio, &format!("radio-natnet-{kind}"), 0.5, Fault::Natnet(kind, 3.0));
+    for (kind, height) in ["untracked", "nan", "jump"].into_iter().flat_map(|kind| [(kind, 0.5), (kind, 0.03)]) {
+        let name = format!("radio-natnet-{kind}-{}cm", (height * 100.0f64).round());
+        assert_mocap_fault_is_safe_over(Link::Radio, &name, height, Fault::Natnet(kind, 3.0));
     }
 }

@@ -52,8 +52,12 @@ impl RadioFlight {
 
     /// A flight of `deploy/missions/<mission>` with the altitude law `controller`.
     fn start_mission(bus: &Bus, dir: &Path, link: Link, mission: &str, controller: &str) -> Self {
+        Self::start_on(bus, dir, link, mission, controller, &repo().join("deploy/plants/thesis-ground-effect.toml"))
+    }
+
+    /// [`Self::start_mission`] with the simulated Crazyflie flying `plant`.
+    fn start_on(bus: &Bus, dir: &Path, link: Link, mission: &str, controller: &str, plant: &Path) -> Self {
         let root = repo();
-        let plant = root.join("deploy/plants/thesis-ground-effect.toml");
         let port = common::free_udp_port().to_string();
         let listen = format!("127.0.0.1:{port}");
         let (uplink_log, recording) = (dir.join("uplink.jsonl"), dir.join("flight.mcap"));
@@ -70,7 +74,7 @@ impl RadioFlight {
                 .args(["--controller", controller, "--controller-config"])
                 .arg(root.join("deploy/controllers/thesis.toml"))
                 .arg("--plant")
-                .arg(&plant),
+                .arg(plant),
         );
         let mut others = vec![mocap, waypointer, recorder];
         let simulated = |command: &mut std::process::Command| {
@@ -83,7 +87,7 @@ impl RadioFlight {
                 "1",
                 "--plant",
             ]);
-            command.arg(&plant).arg("--sim-uplink-log").arg(&uplink_log);
+            command.arg(plant).arg("--sim-uplink-log").arg(&uplink_log);
         };
         let mut radio = bus.command("radio");
         match link {
@@ -226,6 +230,40 @@ fn wait_airborne(flight: &RadioFlight) {
         }
     }
     panic!("the simulated Crazyflie never took off");
+}
+
+/// Issue 11's arming checks in a whole flight: the radio selects the Kalman
+/// estimator at connect and resets it once poses flow; with the battery
+/// reading 3.6 V at rest (below the 3.7 V default) it never unlocks the
+/// motors, while external poses go on.
+#[test]
+fn a_low_battery_keeps_the_motors_locked_and_the_kalman_filter_is_selected_and_reset() {
+    let _flight = ONE_FLIGHT_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let (bus, dir) = (Bus::new("lowbattery"), scratch("lowbattery"));
+    let root = repo().canonicalize().unwrap();
+    let thesis = std::fs::read_to_string(root.join("deploy/plants/thesis-ground-effect.toml")).unwrap();
+    let vehicles = format!("\"{}/deploy/vehicles/", root.display());
+    let low_battery = thesis.replace("\"../vehicles/", &vehicles)
+        + "\n[[effect]]\nid = \"battery-sag\"\nfull_voltage_v = 3.6\nempty_voltage_v = 3.0\n";
+    let plant = dir.join("low-battery.toml");
+    std::fs::write(&plant, low_battery).unwrap();
+    let flight =
+        RadioFlight::start_on(&bus, &dir, Link::InProcess(&[]), "ground-effect-short.toml", "mrac-rbf", &plant);
+    // The mission idles 2 s, then takes off.
+    std::thread::sleep(Duration::from_secs(6));
+    let (uplink, _) = flight.stop();
+    let writes: Vec<(u16, u8)> = uplink
+        .iter()
+        .filter_map(|r| if let Uplink::ParamWrite(id, v) = r.packet { Some((id, v)) } else { None })
+        .collect();
+    // sim_link's parameter ids: 4 stabilizer.estimator, 5 kalman.resetEstimation.
+    assert!(writes.contains(&(4, 2)), "the Kalman estimator selected: {writes:?}");
+    let resets: Vec<u8> = writes.iter().filter(|(id, _)| *id == 5).map(|&(_, v)| v).collect();
+    assert_eq!(resets, [1, 0], "the Kalman filter reset once: {writes:?}");
+    let poses = uplink.iter().filter(|r| matches!(r.packet, Uplink::ExternalPose(..))).count();
+    assert!(poses > 400, "external poses went on: {poses}");
+    let thrusts: Vec<u16> = setpoints(&uplink).iter().map(|(_, p)| p.thrust).collect();
+    assert!(thrusts.is_empty(), "no setpoint at all, the thrust stays locked: {} sent", thrusts.len());
 }
 
 #[test]

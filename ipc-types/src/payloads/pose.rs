@@ -52,6 +52,12 @@ impl Pose {
     pub fn is_tracking_valid(&self) -> bool {
         self.tracking_valid != 0
     }
+
+    /// Heading, rad: the ZYX yaw of the orientation (body FLU to world ENU).
+    pub fn yaw_rad(&self) -> f64 {
+        let [w, x, y, z] = self.orientation_wxyz;
+        (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z))
+    }
 }
 
 /// At the world origin, level (identity quaternion), not tracked.

@@ -211,7 +211,7 @@ impl PositionController {
         }
 
         // Errors in world ENU, rotated into the heading-aligned vehicle-1 frame (eq 4.25).
-        let yaw = yaw_of(&pose.orientation_wxyz);
+        let yaw = pose.yaw_rad();
         let (s, c) = yaw.sin_cos();
         let world_err = [command.position_m[0] - position[0], command.position_m[1] - position[1]];
         let world_rate = [command.velocity_ff_mps[0] - velocity[0], command.velocity_ff_mps[1] - velocity[1]];
@@ -330,12 +330,6 @@ fn motors_off(header: SampleHeader, yaw: f64) -> AttitudeSetpoint {
         yaw_rad: yaw as f32,
         thrust_pwm: 0.0,
     }
-}
-
-/// Yaw (rad) of a w, x, y, z quaternion, body FLU to world ENU.
-fn yaw_of(q: &[f64; 4]) -> f64 {
-    let [w, x, y, z] = *q;
-    (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z))
 }
 
 fn fill_telemetry(telemetry: &mut ControllerTelemetry, terms: [PidTerms; 3]) {

@@ -13,6 +13,7 @@
 
 #![warn(missing_docs)]
 
+pub mod arming;
 pub mod convert;
 pub mod downlink;
 pub mod link_status;

@@ -25,6 +25,7 @@ use ipc_types::{
     monotonic_now_ns, node_with_prefix, open_publisher, open_subscriber, AttitudeSetpoint, FlightEvent,
     FlightEventKind, Pose, ProcessState, SimTruth, VehicleTelemetry,
 };
+use radio::arming::{self, ArmingInputs, ArmingLimits, Refusal, POSES_BEFORE_RESET};
 use radio::convert::external_pose_args;
 use radio::downlink::DownlinkWatch;
 use radio::service::{self, LinkHealth, Outgoing, SetpointGate, TelemetryAssembler, POLL_RATE_HZ};
@@ -49,6 +50,13 @@ struct Args {
     /// tells a stalled link within 50 ms.
     #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u64).range(10..=radio::downlink::MAX_LOG_PERIOD_MS))]
     log_period_ms: u64,
+    /// Arming: lowest battery voltage at rest before the motors unlock, V.
+    #[arg(long, default_value_t = ArmingLimits::default().min_battery_v)]
+    min_battery_v: f64,
+    /// Arming: largest difference between the onboard yaw and Motive's
+    /// before the motors unlock, degrees.
+    #[arg(long, default_value_t = ArmingLimits::default().max_yaw_disagreement_deg)]
+    max_yaw_disagreement_deg: f64,
     /// Motion-capture rigid body forwarded as external pose (any with 0).
     #[arg(long, default_value_t = 0)]
     rigid_body_id: i32,
@@ -287,6 +295,9 @@ async fn session(
     let mut downlink = DownlinkWatch::new(monotonic_now_ns());
     let mut last_emergency_ns: Option<u64> = None;
     let mut stalled = false;
+    let limits =
+        ArmingLimits { min_battery_v: args.min_battery_v, max_yaw_disagreement_deg: args.max_yaw_disagreement_deg };
+    let (mut arming_inputs, mut poses_forwarded, mut last_refusal) = (ArmingInputs::default(), 0u32, None::<Refusal>);
     let disconnected = cf.wait_disconnect();
     tokio::pin!(disconnected);
     while !runtime::shutdown::requested() {
@@ -350,8 +361,30 @@ async fn session(
                         return Ok(lost(e));
                     }
                     counters.poses += 1;
+                    poses_forwarded += 1;
+                    arming_inputs.motive_yaw_rad = Some(pose.yaw_rad());
                     gate.pose_forwarded(pose);
                 }
+                if !arming_inputs.estimator_reset && poses_forwarded >= POSES_BEFORE_RESET {
+                    if let Err(e) = service::reset_kalman(cf).await {
+                        return Ok(lost(e));
+                    }
+                    arming_inputs.estimator_reset = true;
+                    tracing::info!("Kalman estimator reset on the external poses");
+                }
+                arming_inputs.onboard_yaw_rad = telemetry.yaw_rad().map(f64::from);
+                arming_inputs.battery_v = telemetry.battery_v().map(f64::from);
+                let refusal = arming::check(&limits, &arming_inputs).err();
+                let kind = |r: &Option<Refusal>| r.as_ref().map(std::mem::discriminant);
+                if kind(&refusal) != kind(&last_refusal) {
+                    match &refusal {
+                        Some(r @ (Refusal::Waiting | Refusal::EstimatorNotReset)) => tracing::info!("{r}"),
+                        Some(r) => tracing::warn!("{r}"),
+                        None => tracing::info!("arming checks passed: the motors may unlock"),
+                    }
+                }
+                last_refusal = refusal;
+                gate.set_refusal(refusal);
                 if let Some(sp) = bus.setpoints.latest()? {
                     newest = Some(sp);
                 }

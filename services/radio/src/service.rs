@@ -74,6 +74,14 @@ pub enum RadioError {
     /// A `udp://` link could not be opened.
     #[error(transparent)]
     Udp(#[from] crate::udp_link::UdpLinkError),
+    /// The firmware lacks our attitude app.
+    #[error(
+        "the Crazyflie's firmware does not carry the flightstack attitude app (no log variable {}): build and flash \
+         it as deploy/firmware/app_flightstack_attitude/README.md says; the stock controller would fly these setpoints \
+         with other gains",
+        crate::arming::ATTITUDE_APP_LOG_VARIABLE
+    )]
+    MissingAttitudeApp,
     /// Nothing answered on a `udp://` link.
     #[error(
         "{uri}: no Crazyflie answered ({reason}); is the firmware SITL or sim-crazyflie running and listening there?"
@@ -162,6 +170,8 @@ pub struct SetpointGate {
     flying: bool,
     /// The newest pose forwarded: its capture time, ns, and height, m, world z.
     last_pose: Option<(u64, f64)>,
+    /// Why the motors may not unlock on the floor now, if they may not.
+    refusal: Option<crate::arming::Refusal>,
 }
 
 impl SetpointGate {
@@ -172,6 +182,8 @@ impl SetpointGate {
         }
         let fresh = newest.filter(|s| is_fresh(s, now_ns));
         match fresh {
+            // On the floor a refused arming check keeps the thrust locked; in flight nothing is refused.
+            Some(_) if !self.unlocked && !self.flying && self.refusal.is_some() => Outgoing::Nothing,
             Some(setpoint) => {
                 self.streaming = true;
                 let rpyt = rpyt_from_setpoint(setpoint);
@@ -209,6 +221,12 @@ impl SetpointGate {
     /// land would start from.
     pub fn pose_forwarded(&mut self, pose: &Pose) {
         self.last_pose = Some((pose.header.timestamp_ns, pose.position_m[2]));
+    }
+
+    /// The arming checks' verdict now ([`crate::arming::check`]): with a
+    /// refusal, a vehicle on the floor gets no setpoint, so its thrust stays locked.
+    pub fn set_refusal(&mut self, refusal: Option<crate::arming::Refusal>) {
+        self.refusal = refusal;
     }
 
     /// A new connection: the firmware may have locked the thrust (watchdog,
@@ -350,7 +368,12 @@ pub async fn configure(
     timeout: Duration,
 ) -> Result<(VehicleInfo, mpsc::UnboundedReceiver<LogSample>), RadioError> {
     let firmware = within("reading the firmware version", timeout, cf.platform.firmware_version()).await?;
+    if !crate::arming::carries_attitude_app(cf.log.names().iter().map(String::as_str)) {
+        return Err(RadioError::MissingAttitudeApp);
+    }
     within("setting absolute-yaw mode", timeout, cf.param.set(ABSOLUTE_YAW_PARAM, 1u8)).await?;
+    let (estimator, kalman) = crate::arming::ESTIMATOR_PARAM;
+    within("selecting the Kalman estimator", timeout, cf.param.set(estimator, kalman)).await?;
     if cf.param.names().iter().any(|name| name == HIGH_LEVEL_COMMANDER_PARAM) {
         within("enabling the high-level commander", timeout, cf.param.set(HIGH_LEVEL_COMMANDER_PARAM, 1u8)).await?;
     }
@@ -383,6 +406,16 @@ pub async fn configure(
 
 fn value(data: &LogData, name: &str) -> f32 {
     data.data.get(name).map_or(f32::NAN, |v: &Value| v.to_f64_lossy() as f32)
+}
+
+/// Resets the onboard Kalman filter on the external poses
+/// (`kalman.resetEstimation` 1, then 0), where the firmware has it.
+pub async fn reset_kalman(cf: &Crazyflie) -> Result<(), crazyflie_lib::Error> {
+    if cf.param.names().iter().any(|name| name == crate::arming::KALMAN_RESET_PARAM) {
+        cf.param.set(crate::arming::KALMAN_RESET_PARAM, 1u8).await?;
+        cf.param.set(crate::arming::KALMAN_RESET_PARAM, 0u8).await?;
+    }
+    Ok(())
 }
 
 /// Folds the two log blocks into vehicle telemetry; a sample is complete when the attitude block arrives.
@@ -431,6 +464,11 @@ impl TelemetryAssembler {
     /// The newest battery voltage, V, once the power block arrived.
     pub fn battery_v(&self) -> Option<f32> {
         self.has_power.then_some(self.latest.battery_v)
+    }
+
+    /// The newest onboard yaw, rad, once a complete sample was assembled.
+    pub fn yaw_rad(&self) -> Option<f32> {
+        (self.sequence > 0).then_some(self.latest.yaw_rad)
     }
 }
 
@@ -504,6 +542,21 @@ mod tests {
             matches!(gate.tick(201 * ms, Some(&again)), Outgoing::UnlockThen(_)),
             "the stop locked the thrust again"
         );
+    }
+
+    #[test]
+    fn a_refused_arming_check_keeps_the_thrust_locked_on_the_floor_but_never_in_flight() {
+        let ms = 1_000_000;
+        let refusal = crate::arming::Refusal::BatteryLow { battery_v: 3.5, min_v: 3.7 };
+        let mut gate = SetpointGate::default();
+        gate.set_refusal(Some(refusal));
+        assert_eq!(gate.tick(101 * ms, Some(&setpoint(100 * ms, 40000.0))), Outgoing::Nothing, "locked on the floor");
+        gate.set_refusal(None);
+        assert!(matches!(gate.tick(106 * ms, Some(&setpoint(105 * ms, 40000.0))), Outgoing::UnlockThen(_)));
+        // Flying, a reconnect needs an unlock again: a refusal now must not drop the vehicle.
+        gate.new_link();
+        gate.set_refusal(Some(refusal));
+        assert!(matches!(gate.tick(111 * ms, Some(&setpoint(110 * ms, 40000.0))), Outgoing::UnlockThen(_)));
     }
 
     fn pose_at(t_ns: u64, z_m: f64) -> Pose {

@@ -30,12 +30,6 @@ struct Args {
     rate_hz: f64,
 }
 
-/// Yaw (rad) of a w, x, y, z quaternion, body FLU to world ENU.
-fn yaw_of(q: &[f64; 4]) -> f64 {
-    let [w, x, y, z] = *q;
-    (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z))
-}
-
 fn main() -> anyhow::Result<()> {
     runtime::init_logging();
     runtime::shutdown::install();
@@ -61,7 +55,7 @@ fn main() -> anyhow::Result<()> {
         heartbeat.beat(ProcessState::Starting);
         poses.drain(|pose| {
             if pose.is_tracking_valid() {
-                resting.add(pose.position_m, yaw_of(&pose.orientation_wxyz));
+                resting.add(pose.position_m, pose.yaw_rad());
             }
         })?;
         std::thread::sleep(Duration::from_millis(2));

@@ -96,6 +96,10 @@ fn vehicle_processes(v: &VehicleProfile) -> Vec<(&'static str, Vec<String>)> {
                 uri.clone(),
                 "--rigid-body-id".into(),
                 v.rigid_body_id.to_string(),
+                "--min-battery-v".into(),
+                v.arming.min_battery_v.to_string(),
+                "--max-yaw-disagreement-deg".into(),
+                v.arming.max_yaw_disagreement_deg.to_string(),
             ];
             if uri.starts_with("sim://") {
                 radio.extend([

@@ -37,6 +37,25 @@ struct VehicleFile {
     seed: u64,
     mocap: MocapFile,
     geofence: Option<Geofence>,
+    #[serde(default)]
+    arming: ArmingFile,
+}
+
+/// The radio's checks before the motors unlock (`[vehicle.arming]`).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ArmingFile {
+    /// Lowest battery voltage at rest, V.
+    pub min_battery_v: f64,
+    /// Largest difference between the onboard yaw and Motive's, degrees.
+    pub max_yaw_disagreement_deg: f64,
+}
+
+impl Default for ArmingFile {
+    /// A 1S LiPo at about a fifth of its charge, and 10 degrees.
+    fn default() -> Self {
+        Self { min_battery_v: 3.7, max_yaw_disagreement_deg: 10.0 }
+    }
 }
 
 #[derive(Debug, Deserialize)]
@@ -107,6 +126,8 @@ pub struct VehicleProfile {
     pub natnet_version: Option<String>,
     /// The box and speed limit the vehicle must keep to, if any.
     pub geofence: Option<Geofence>,
+    /// The radio's checks before the motors unlock.
+    pub arming: ArmingFile,
 }
 
 /// A loaded launch profile.
@@ -200,6 +221,7 @@ fn resolve(v: VehicleFile, dir: &Path) -> anyhow::Result<VehicleProfile> {
         mocap_command_port: v.mocap.command_port,
         natnet_version: v.mocap.natnet_version,
         geofence: v.geofence,
+        arming: v.arming,
     })
 }
 
