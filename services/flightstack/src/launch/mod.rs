@@ -96,11 +96,14 @@ fn vehicle_processes(v: &VehicleProfile) -> Vec<(&'static str, Vec<String>)> {
                 uri.clone(),
                 "--rigid-body-id".into(),
                 v.rigid_body_id.to_string(),
-                "--min-battery-v".into(),
-                v.arming.min_battery_v.to_string(),
-                "--max-yaw-disagreement-deg".into(),
-                v.arming.max_yaw_disagreement_deg.to_string(),
             ];
+            let arming = [
+                ("--min-battery-v", v.arming.min_battery_v),
+                ("--max-yaw-disagreement-deg", v.arming.max_yaw_disagreement_deg),
+            ];
+            radio.extend(
+                arming.into_iter().filter_map(|(flag, value)| Some([flag.into(), value?.to_string()])).flatten(),
+            );
             if uri.starts_with("sim://") {
                 radio.extend([
                     "--plant".into(),

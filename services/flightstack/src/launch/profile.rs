@@ -41,21 +41,16 @@ struct VehicleFile {
     arming: ArmingFile,
 }
 
-/// The radio's checks before the motors unlock (`[vehicle.arming]`).
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+/// The radio's checks before the motors unlock (`[vehicle.arming]`): each
+/// key given goes to the radio as its flag; the defaults are the radio's
+/// (`radio --help`).
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ArmingFile {
     /// Lowest battery voltage at rest, V.
-    pub min_battery_v: f64,
+    pub min_battery_v: Option<f64>,
     /// Largest difference between the onboard yaw and Motive's, degrees.
-    pub max_yaw_disagreement_deg: f64,
-}
-
-impl Default for ArmingFile {
-    /// A 1S LiPo at about a fifth of its charge, and 10 degrees.
-    fn default() -> Self {
-        Self { min_battery_v: 3.7, max_yaw_disagreement_deg: 10.0 }
-    }
+    pub max_yaw_disagreement_deg: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
