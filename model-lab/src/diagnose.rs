@@ -392,8 +392,13 @@ const MIN_REGION_SHARE: f64 = 0.03;
 /// A residual RMSE within this factor of the noise floor counts as noise.
 const NOISE_CONSISTENT_FACTOR: f64 = 1.3;
 
+/// The verdict and its sentence. `adequate` only when the held-out residual
+/// is within [`NOISE_CONSISTENT_FACTOR`] of the noise floor and no region
+/// stands out; every sentence states the measured ratio to the floor.
 fn verdict(ranking: &[Ranked], regions: &[Region], before: f64, floor: f64) -> (Verdict, String) {
     let excess = (before * before - floor * floor).max(1e-300);
+    let ratio = if floor > 0.0 { before / floor } else { f64::INFINITY };
+    let of_floor = format!("{ratio:.2} times the noise floor ({floor:.4} N)");
     match ranking.iter().find(|r| r.significant) {
         Some(best) => {
             let explained = (before.powi(2) - best.heldout_rmse_after.powi(2)) / excess;
@@ -403,7 +408,7 @@ fn verdict(ranking: &[Ranked], regions: &[Region], before: f64, floor: f64) -> (
                     Verdict::MissingEffect,
                     format!(
                         "{name} cuts the held-out force RMSE from {:.4} N to {:.4} N ({:.1} %, z = {:.1}); it removes {:.0} % of \
-                         the error above the noise floor ({floor:.4} N).",
+                         the error above the noise floor (the residual was {of_floor}).",
                         best.heldout_rmse_before, best.heldout_rmse_after, best.reduction_pct, best.significance_z, 100.0 * explained.min(1.0)
                     ),
                 )
@@ -411,32 +416,27 @@ fn verdict(ranking: &[Ranked], regions: &[Region], before: f64, floor: f64) -> (
                 (
                     Verdict::Unexplained,
                     format!(
-                        "the best candidate, {name}, removes only {:.0} % of the error above the noise floor; structure remains \
-                         that no effect of the library explains{}.",
+                        "the best candidate, {name}, removes only {:.0} % of the error above the noise floor (the residual is \
+                         {of_floor}); structure remains that no effect of the library explains{}.",
                         100.0 * explained,
                         where_(regions)
                     ),
                 )
             }
         }
-        None if (before <= NOISE_CONSISTENT_FACTOR * floor && !regions.iter().any(|r| r.share >= MIN_REGION_SHARE))
-            || regions.is_empty() =>
-        {
-            (
+        None if ratio <= NOISE_CONSISTENT_FACTOR && !regions.iter().any(|r| r.share >= MIN_REGION_SHARE) => (
             Verdict::Adequate,
             format!(
-                    "no candidate reduces the held-out error beyond noise, and the residual ({before:.4} N RMS) is consistent \
-                     with the measurement noise floor ({floor:.4} N)."
-                ),
-            )
-        }
+                "no candidate reduces the held-out error beyond noise, and the residual ({before:.4} N RMS) is {of_floor}, \
+                 within the {NOISE_CONSISTENT_FACTOR} that counts as noise, with no region standing out."
+            ),
+        ),
         None => (
             Verdict::Unexplained,
             format!(
                 "no candidate reduces the held-out error beyond noise with plausible parameters{}, yet the residual \
-                 ({before:.4} N RMS) is {:.1} times the noise floor{}.",
+                 ({before:.4} N RMS) is {of_floor}{}.",
                 implausible_note(ranking),
-                before / floor,
                 where_(regions)
             ),
         ),
@@ -465,4 +465,75 @@ fn implausible_note(ranking: &[Ranked]) -> String {
 
 fn where_(regions: &[Region]) -> String {
     regions.first().map(|r| format!("; it is largest where {}", r.describe())).unwrap_or_default()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::features::Feature;
+    use crate::regions::Component;
+    use proptest::prelude::*;
+
+    fn ranked(significant: bool, before: f64, after: f64) -> Ranked {
+        Ranked {
+            effect: "ground-effect",
+            form: Some("linear"),
+            params: Map::new(),
+            param_uncertainty: Map::new(),
+            heldout_rmse_before: before,
+            heldout_rmse_after: after,
+            reduction_pct: 100.0 * (1.0 - after / before),
+            score_pct: 100.0 * (1.0 - after / before),
+            significance_z: 3.0,
+            at_limit: Vec::new(),
+            significant,
+        }
+    }
+
+    fn region(share: f64) -> Region {
+        Region {
+            feature: Feature::Height,
+            unit: "m",
+            component: Component::Vertical,
+            from: 0.0,
+            to: 0.05,
+            n: 100,
+            mean_residual_n: 0.02,
+            mean_residual_pct_weight: 5.0,
+            significance_t: 4.0,
+            share,
+        }
+    }
+
+    #[test]
+    fn a_residual_four_and_a_half_times_the_floor_is_never_adequate_even_without_regions() {
+        // The real log of issue 12: 0.0204 N RMS against a 0.0045 N floor, no candidate significant.
+        let (verdict, sentence) = verdict(&[ranked(false, 0.0204, 0.0203)], &[], 0.0204, 0.0045);
+        assert_eq!(verdict, Verdict::Unexplained, "{sentence}");
+        assert!(sentence.contains("4.53 times the noise floor"), "{sentence}");
+    }
+
+    proptest! {
+        /// Over every path: `adequate` only within 1.3 times the noise floor
+        /// with no region standing out, and every sentence states the ratio.
+        #[test]
+        fn adequate_only_within_the_noise_and_every_sentence_states_the_ratio(
+            before in 1e-4f64..1.0,
+            floor in 1e-5f64..1.0,
+            candidates in prop::collection::vec((any::<bool>(), 0.0f64..1.2), 0..4),
+            shares in prop::collection::vec(0.0f64..0.2, 0..3),
+        ) {
+            let ranking: Vec<Ranked> =
+                candidates.iter().map(|&(significant, kept)| ranked(significant, before, before * kept)).collect();
+            let regions: Vec<Region> = shares.iter().map(|&s| region(s)).collect();
+            let (verdict, sentence) = verdict(&ranking, &regions, before, floor);
+            let ratio = before / floor;
+            if verdict == Verdict::Adequate {
+                prop_assert!(ratio <= NOISE_CONSISTENT_FACTOR, "adequate at {ratio} times the floor: {sentence}");
+                prop_assert!(regions.iter().all(|r| r.share < MIN_REGION_SHARE), "{sentence}");
+            }
+            let stated = format!("{ratio:.2} times the noise floor");
+            prop_assert!(sentence.contains(&stated), "{sentence} does not say {stated}");
+        }
+    }
 }
