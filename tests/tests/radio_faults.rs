@@ -278,6 +278,16 @@ fn a_one_second_link_drop_reconnects_and_never_sends_a_stale_setpoint() {
     // Reconnected: absolute-yaw mode selected again, then flown on.
     let yaw_mode_writes = uplink.iter().filter(|r| r.packet == Uplink::ParamWrite(0, 1)).count();
     assert_eq!(yaw_mode_writes, 2, "one connect, one reconnect");
+    // The Kalman filter is reset on the floor only, never after the reconnect in
+    // the air (sim_link's parameter 5 is kalman.resetEstimation).
+    let mut last_thrust = 0;
+    for record in &uplink {
+        match record.packet {
+            Uplink::Setpoint(p) => last_thrust = p.thrust,
+            Uplink::ParamWrite(5, 1) => assert_eq!(last_thrust, 0, "a Kalman reset in the air"),
+            _ => {}
+        }
+    }
     let after: Vec<_> = setpoints(&uplink).into_iter().filter(|(r, _)| r.arrived_ns > gap_at + gap).collect();
     // The controller's failsafe saw no vehicle telemetry for 0.5 s (link
     // lost) and lands the vehicle where it is: setpoints flow again, the

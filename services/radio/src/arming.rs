@@ -1,6 +1,7 @@
 //! The checks before the motors may unlock on the floor. The radio selects
 //! the onboard Kalman estimator at connect and resets it once external poses
-//! flow; until then, and while the onboard yaw and Motive's disagree or the
+//! flow, on the floor only (a reset in the air would restart the attitude
+//! estimate the onboard law flies on); until then, and while the onboard yaw and Motive's disagree or the
 //! battery is low, it sends no setpoint (the thrust stays locked), and says
 //! why. In flight (after a reconnect, say) nothing is refused: a refusal
 //! there would drop the vehicle.

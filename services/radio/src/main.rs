@@ -365,7 +365,8 @@ async fn session(
                     arming_inputs.motive_yaw_rad = Some(pose.yaw_rad());
                     gate.pose_forwarded(pose);
                 }
-                if !arming_inputs.estimator_reset && poses_forwarded >= POSES_BEFORE_RESET {
+                // Never in the air: a reset restarts the estimate the onboard attitude law flies on.
+                if !arming_inputs.estimator_reset && poses_forwarded >= POSES_BEFORE_RESET && !gate.flying() {
                     if let Err(e) = service::reset_kalman(cf).await {
                         return Ok(lost(e));
                     }

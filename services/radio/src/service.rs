@@ -243,6 +243,11 @@ impl SetpointGate {
         self.streaming = false;
     }
 
+    /// Whether the last setpoint sent lifted (thrust above 0): the vehicle may be in the air.
+    pub fn flying(&self) -> bool {
+        self.flying
+    }
+
     /// Whether an emergency stop was asked for (it stays so for the process's life).
     pub fn emergency_stopped(&self) -> bool {
         self.emergency
