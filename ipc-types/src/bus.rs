@@ -18,6 +18,10 @@ use crate::{BusError, Payload};
 /// services outside `ipc-types` name it by this alias, not by iceoryx2's types.
 pub type BusNode = Node<ipc::Service>;
 
+/// The iceoryx2 listener of a stream's event service, as
+/// [`StreamSubscriber::listener`] returns it: what a `WaitSet` attaches.
+pub type BusListener = Listener<ipc::Service>;
+
 /// Environment variable read by [`node_with_prefix`] when no prefix is given.
 pub const PREFIX_ENV: &str = "FLIGHTSTACK_IOX_PREFIX";
 
@@ -131,6 +135,14 @@ pub fn open_subscriber<T: Payload>(node: &Node<ipc::Service>, vehicle: &str) -> 
     Ok(StreamSubscriber { service, subscriber, listener })
 }
 
+/// Opens (or creates) the event service of `T`'s stream for `vehicle` and a
+/// listener on it alone: for a thread that only needs to be woken when a
+/// sample is published (the samples are read elsewhere).
+pub fn open_listener<T: Payload>(node: &Node<ipc::Service>, vehicle: &str) -> Result<BusListener, BusError> {
+    let (service, _, events) = open_services::<T>(node, vehicle)?;
+    events.listener_builder().create().map_err(ipc_error(&service, "create listener"))
+}
+
 impl<T: Payload> StreamPublisher<T> {
     /// Sends `sample` to every subscriber, then notifies every listener;
     /// returns how many subscribers got it.
@@ -184,7 +196,7 @@ impl<T: Payload> StreamSubscriber<T> {
 
     /// The listener of the paired event service, notified after every sample;
     /// attach it to a `WaitSet` with `attach_notification`.
-    pub fn listener(&self) -> &Listener<ipc::Service> {
+    pub fn listener(&self) -> &BusListener {
         &self.listener
     }
 

@@ -50,6 +50,7 @@ fn every_payload_round_trips_and_notifies() {
         AttitudeSetpoint {
             header: header(3),
             pose_timestamp_ns: 17,
+            compute_ns: 4_200,
             roll_rad: 0.01,
             pitch_rad: -0.02,
             yaw_rad: 0.3,

@@ -21,6 +21,10 @@ pub struct AttitudeSetpoint {
     /// check reads this, not `header`, so a setpoint computed from an old pose
     /// counts as old.
     pub pose_timestamp_ns: u64,
+    /// Controller wake-up (`header.timestamp_ns`) to this setpoint computed, ns;
+    /// it was published right after. 0 from a source that does not measure it.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub compute_ns: u64,
     /// Roll about body x (forward), rad, positive right side down.
     pub roll_rad: f32,
     /// Pitch about body y (left), rad, positive nose down.

@@ -20,6 +20,16 @@ u8_enum! {
     }
 }
 
+u8_enum! {
+    /// What made the controller compute a step.
+    pub enum ComputeTrigger {
+        /// Its 200 Hz deadline came due.
+        Deadline = 0,
+        /// A fresh pose arrived before the deadline.
+        Pose = 1,
+    }
+}
+
 /// One controller step: PID terms, MRAC state and timing health.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
@@ -32,6 +42,10 @@ pub struct ControllerTelemetry {
     pub pose_timestamp_ns: u64,
     /// Control steps that missed their deadline since the controller started.
     pub deadline_misses: u64,
+    /// Wake-up to setpoint computed, ns; the setpoint went out right after.
+    /// `header.timestamp_ns` is the wake-up.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub compute_ns: u64,
     /// PID proportional term per world axis x, y, z, in the controller's output units
     /// (x, y: attitude command, rad; z: thrust, PWM).
     pub pid_proportional: [f32; 3],
@@ -51,6 +65,9 @@ pub struct ControllerTelemetry {
     pub weight_count: u8,
     /// [`ControllerKind`] as u8; read it with [`ControllerTelemetry::kind`].
     pub controller_kind: u8,
+    /// [`ComputeTrigger`] as u8: what woke this step; read it with [`ControllerTelemetry::trigger`].
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub trigger: u8,
 }
 
 impl_payload!(
@@ -76,6 +93,11 @@ impl ControllerTelemetry {
     /// The control law; an error if the bus value is no [`ControllerKind`].
     pub fn kind(&self) -> Result<ControllerKind, PayloadError> {
         ControllerKind::from_u8(self.controller_kind)
+    }
+
+    /// What woke this step; an error if the bus value is no [`ComputeTrigger`].
+    pub fn trigger(&self) -> Result<ComputeTrigger, PayloadError> {
+        ComputeTrigger::from_u8(self.trigger)
     }
 
     /// The used adaptive weights (`weight_count` of them, at most 8).

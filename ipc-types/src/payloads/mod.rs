@@ -11,7 +11,7 @@ mod sim_truth;
 mod vehicle_telemetry;
 
 pub use attitude_setpoint::AttitudeSetpoint;
-pub use controller_telemetry::{ControllerKind, ControllerTelemetry, MAX_ADAPTIVE_WEIGHTS};
+pub use controller_telemetry::{ComputeTrigger, ControllerKind, ControllerTelemetry, MAX_ADAPTIVE_WEIGHTS};
 pub use failsafe_state::{FailsafeAction, FailsafeReason, FailsafeState};
 pub use flight_event::{FlightEvent, FlightEventKind};
 pub use heartbeat::{Heartbeat, ProcessState, PROCESS_NAME_LEN};

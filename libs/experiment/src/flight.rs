@@ -1,12 +1,16 @@
 //! One mission flown in lockstep: waypointer (50 Hz), position controller
-//! (200 Hz), firmware attitude loop (500 Hz) and plant (1 kHz) in simulated
-//! time, wired exactly as the real-time processes are over the bus
-//! (mocap frames in, attitude setpoints out), faster than real time.
+//! (200 Hz deadlines, and with `compute_on = "pose-and-deadline"` a step at
+//! each frame's delivery between them), firmware attitude loop (500 Hz) and
+//! plant (1 kHz) in simulated time, wired exactly as the real-time processes
+//! are over the bus (mocap frames in, attitude setpoints out), faster than
+//! real time.
 
 use std::collections::VecDeque;
 
 use attitude_lqr::{AttitudeCommand, MotorPwm};
-use controller::{ControllerChoice, ControllerConfig, ExternalInputs, SupervisedController};
+use controller::config::ComputeOn;
+use controller::pose_gate::PoseVerdict;
+use controller::{ControllerChoice, ControllerConfig, ExternalInputs, SupervisedController, SupervisedOutput};
 use ipc_types::{FailsafeAction, FlightPhase, Pose, PositionCommand, SampleHeader};
 use sim_plant::lockstep::{Simulation, Start};
 use sim_plant::plant_file::PlantConfig;
@@ -16,7 +20,8 @@ use waypointer::{Mission, MissionRunner, StartPose};
 /// Waypointer rate, Hz.
 pub const WAYPOINTER_RATE_HZ: u32 = 50;
 
-/// One controller tick of a flight.
+/// One controller deadline of a flight (steps a pose triggered between
+/// deadlines are flown, not sampled, so samples stay a period apart).
 #[derive(Debug, Clone, PartialEq)]
 pub struct TraceSample {
     /// Simulated time, s.
@@ -42,7 +47,7 @@ pub struct TraceSample {
 /// A flown mission.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FlightTrace {
-    /// Controller-rate samples.
+    /// Samples at the controller's deadlines.
     pub samples: Vec<TraceSample>,
     /// Controller period, s.
     pub dt_s: f64,
@@ -68,6 +73,22 @@ impl FlightSetup<'_> {
     pub fn ground_z_m(&self) -> f64 {
         self.plant.floor_z_m + self.plant.vehicle.geometry.contact_offset_m
     }
+}
+
+/// One controller step, sequence number `sequence`, at the simulation's
+/// time; its setpoint goes to the firmware at once.
+fn step_controller(
+    controller: &mut SupervisedController,
+    sim: &mut Simulation,
+    command: &PositionCommand,
+    sequence: u64,
+) -> SupervisedOutput {
+    let header = SampleHeader::new(sim.time_ns(), sequence);
+    let external = ExternalInputs { battery_v: Some(sim.plant().battery_voltage_v()), ..Default::default() };
+    let out = controller.update(Some(command), header, &external);
+    let sp = out.control.setpoint;
+    sim.set_command(AttitudeCommand { euler: [sp.roll_rad, sp.pitch_rad, sp.yaw_rad], thrust_pwm: sp.thrust_pwm });
+    out
 }
 
 /// The bus pose of motion-capture `frame`, stamped with its capture time;
@@ -137,20 +158,15 @@ pub fn fly_observed(
     // The last latency's worth of steps (time s, vehicle), to pair a delivered frame with its capture instant.
     let mut held: VecDeque<(f64, VehicleAt)> = VecDeque::new();
 
+    let pose_steps = setup.controller.compute_on == ComputeOn::PoseAndDeadline;
+
     for step in 0..total_steps {
         let t = sim.time_s();
-        let header = SampleHeader::new(sim.time_ns(), ticks);
         if step % waypointer_every == 0 {
-            command = runner.command_at(t, header);
+            command = runner.command_at(t, SampleHeader::new(sim.time_ns(), ticks));
         }
         if step % controller_every == 0 {
-            let external = ExternalInputs { battery_v: Some(sim.plant().battery_voltage_v()), ..Default::default() };
-            let out = controller.update(Some(&command), header, &external);
-            let sp = out.control.setpoint;
-            sim.set_command(AttitudeCommand {
-                euler: [sp.roll_rad, sp.pitch_rad, sp.yaw_rad],
-                thrust_pwm: sp.thrust_pwm,
-            });
+            let out = step_controller(&mut controller, &mut sim, &command, ticks);
             let weights = controller.law().adaptive_weights().to_vec();
             samples.push(TraceSample {
                 t_s: t,
@@ -160,7 +176,7 @@ pub fn fly_observed(
                 reference_height_m: (!weights.is_empty())
                     .then_some(f64::from(out.control.telemetry.reference_model[0])),
                 weights,
-                thrust_pwm: f64::from(sp.thrust_pwm),
+                thrust_pwm: f64::from(out.control.setpoint.thrust_pwm),
                 phase: command.phase().unwrap_or(FlightPhase::Idle),
                 failsafe: controller.decision().action,
             });
@@ -179,8 +195,14 @@ pub fn fly_observed(
             }
             observe(&FrameRecord { frame, vehicle: held[0].1 });
             measured_z = frame.position.z;
-            controller.observe_pose(&pose_from(&frame, poses));
+            let usable = controller.observe_pose(&pose_from(&frame, poses)) == PoseVerdict::Usable;
             poses += 1;
+            // A usable pose delivered between deadlines is a step of its own;
+            // one delivered on a deadline is that deadline's.
+            if pose_steps && usable && (step + 1) % controller_every != 0 {
+                step_controller(&mut controller, &mut sim, &command, ticks);
+                ticks += 1;
+            }
         }
         if step % u64::from(physics_hz) == 0 {
             progress(t);

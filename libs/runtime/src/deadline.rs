@@ -56,7 +56,19 @@ impl DeadlineTimer {
     /// more than a period behind, the deadlines it cannot make are counted as
     /// missed and skipped, and the newest due deadline is returned at once.
     pub fn wait(&mut self) -> Tick {
-        sleep_until_ns(self.start_ns.saturating_add(self.period.as_nanos() as u64 * self.next));
+        sleep_until_ns(self.next_deadline_ns());
+        self.expire()
+    }
+
+    /// The next deadline on CLOCK_MONOTONIC, ns (the bus clock).
+    pub fn next_deadline_ns(&self) -> u64 {
+        self.start_ns.saturating_add(self.period.as_nanos() as u64 * self.next)
+    }
+
+    /// Books the next deadline as come due now, for a loop that slept on
+    /// something else until [`DeadlineTimer::next_deadline_ns`] (a timerfd in
+    /// a WaitSet): the same accounting as [`DeadlineTimer::wait`].
+    pub fn expire(&mut self) -> Tick {
         self.account_wake_up(Instant::now())
     }
 

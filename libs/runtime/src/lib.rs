@@ -1,5 +1,6 @@
 //! What every flightstack process binary shares: the absolute-deadline loop
-//! timer ([`DeadlineTimer`]), the SIGINT/SIGTERM shutdown flag
+//! timer ([`DeadlineTimer`]), the loop woken by samples or its deadline
+//! ([`wake_loop`]), the SIGINT/SIGTERM shutdown flag
 //! ([`shutdown`]), the rate-limited heartbeat ([`HeartbeatSender`]) and the
 //! tracing setup ([`init_logging`]). No law.
 
@@ -8,9 +9,11 @@
 mod deadline;
 mod heartbeat;
 pub mod shutdown;
+mod wake;
 
 pub use deadline::{DeadlineTimer, Tick};
 pub use heartbeat::{HeartbeatSender, HEARTBEAT_PERIOD_NS};
+pub use wake::{wake_loop, Wake, WakeError};
 
 /// The `--vehicle NAME` option every process takes: whose `<vehicle>/...`
 /// streams it reads and writes.

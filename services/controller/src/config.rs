@@ -11,6 +11,20 @@ use vehicle::config_error::{parse_toml, read_toml, require_non_negative, require
 pub const DEFAULT_CONTROLLER_PATH: &str = "deploy/controllers/thesis.toml";
 const DEFAULT_CONTROLLER_TOML: &str = include_str!("../../../deploy/controllers/thesis.toml");
 
+/// When the controller computes a step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ComputeOn {
+    /// On every deadline of `rate_hz` and on every fresh pose between them:
+    /// a pose is acted on within microseconds, and the rate never falls
+    /// below `rate_hz` when poses come slower.
+    #[default]
+    PoseAndDeadline,
+    /// On the deadlines only, reading the newest pose (the thesis's
+    /// fixed-rate loop; a pose then waits up to a period).
+    Deadline,
+}
+
 /// PID gains of the horizontal axes (vehicle-1 frame).
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -148,8 +162,11 @@ pub struct MracConfig {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ControllerConfig {
-    /// Loop rate, Hz.
+    /// Loop rate, Hz: the deadlines' rate.
     pub rate_hz: f64,
+    /// What triggers a step besides the deadlines (`pose-and-deadline` when not given).
+    #[serde(default)]
+    pub compute_on: ComputeOn,
     /// Horizontal PID.
     pub lateral: LateralGains,
     /// Altitude PID.

@@ -58,7 +58,8 @@ pub struct MracOutput {
 }
 
 impl Mrac {
-    /// The MRAC of `config` with `regressors`, stepped every `dt_s` seconds.
+    /// The MRAC of `config` with `regressors`, stepped every `dt_s` seconds
+    /// (and over shorter steps between, see [`Mrac::update`]).
     ///
     /// # Panics
     /// If the reference model is not stable (controller files are validated for that).
@@ -82,13 +83,14 @@ impl Mrac {
     }
 
     /// One update at height `height_m` above ground with vertical speed
-    /// `speed_m_s` and command `height_cmd_m`, over `dt_s`. With `adapt`
+    /// `speed_m_s` and command `height_cmd_m`, over `dt_s` (s, at most the
+    /// period given to [`Mrac::new`]). With `adapt`
     /// false the weights stay as they are (a stale or untracked pose: the
     /// error is not to be believed); the reference model steps on.
     pub fn update(&mut self, height_m: f64, speed_m_s: f64, height_cmd_m: f64, dt_s: f64, adapt: bool) -> MracOutput {
         let n = self.regressors.len();
         self.regressors.evaluate(height_m, &mut self.phi[..n]);
-        let reference = self.reference.step(height_cmd_m);
+        let reference = self.reference.step_over(height_cmd_m, dt_s);
         let speed_reference = match self.error_signal {
             ErrorSignal::ReferenceDerivative => self.reference.height_rate_m_s(height_cmd_m),
             ErrorSignal::SecondState => reference[1],

@@ -1,7 +1,9 @@
 //! The position controller (thesis ch. 4.2): PID on x, y and altitude in the
 //! vehicle-1 frame plus MRAC on altitude, u_z = u_pid + u_adaptive (eq 4.22).
-//! One call per 200 Hz tick turns the newest pose and position command into
-//! an attitude setpoint and the controller telemetry.
+//! One call per tick turns the newest pose and position command into an
+//! attitude setpoint and the controller telemetry. Ticks come every 200 Hz
+//! period and, between them, whenever a fresh pose arrives: each integrates
+//! the time since the one before (at most a period).
 
 use ipc_types::{
     AttitudeSetpoint, ControllerKind, ControllerTelemetry, FlightPhase, Pose, PositionCommand, SampleHeader,
@@ -68,6 +70,11 @@ pub struct PositionController {
     failsafe_landing: bool,
     adaptive_pwm: f64,
     hover_window: HoverEstimate,
+    /// Time of the last tick, ns (the bus clock); `None` before the first.
+    last_tick_ns: Option<u64>,
+    /// The hover window takes the first flying tick at or after this time, ns:
+    /// one per period, whatever triggered the ticks.
+    hover_due_ns: u64,
 }
 
 /// The hover estimate averages this much flight, s: long enough to average
@@ -124,6 +131,8 @@ impl PositionController {
             adaptation_frozen: false,
             failsafe_landing: false,
             adaptive_pwm: 0.0,
+            last_tick_ns: None,
+            hover_due_ns: 0,
         }
     }
 
@@ -177,6 +186,7 @@ impl PositionController {
     /// The blind descent's output: level, heading `yaw_rad`, `fraction` of the
     /// hover estimate as thrust; computed from no pose (`pose_timestamp_ns` 0).
     pub fn blind_descent(&mut self, fraction: f64, yaw_rad: f64, header: SampleHeader) -> ControlOutput {
+        self.step_s(header.timestamp_ns);
         let thrust = (fraction * self.hover_estimate_pwm()).clamp(0.0, self.config.limits.thrust_max_pwm);
         let telemetry = self.telemetry(header);
         let setpoint = AttitudeSetpoint { thrust_pwm: thrust as f32, ..motors_off(header, yaw_rad) };
@@ -193,12 +203,13 @@ impl PositionController {
         self.mrac.as_ref().map(|m| m.weights()).unwrap_or(&[])
     }
 
-    /// One control tick with the newest `command`; `header` stamps the outputs.
+    /// One control tick at `header.timestamp_ns` with the newest `command`;
+    /// `header` stamps the outputs.
     pub fn update(&mut self, command: &PositionCommand, header: SampleHeader) -> ControlOutput {
+        let dt = self.step_s(header.timestamp_ns);
         let Some(pose) = self.pose else {
             return ControlOutput { setpoint: motors_off(header, command.yaw_rad), telemetry: self.telemetry(header) };
         };
-        let dt = self.config.period_s();
         let position = pose.position_m;
         let velocity = self.velocity.velocity();
         let height = position[2] - self.ground_z_m;
@@ -243,8 +254,10 @@ impl PositionController {
         let thrust_raw = self.hover_pwm + altitude_terms.total() + adaptive_pwm;
         let thrust = thrust_raw.clamp(limits.thrust_min_pwm, limits.thrust_max_pwm);
         self.saturation[2] = (thrust_raw - thrust).signum() * f64::from(u8::from(thrust_raw != thrust));
-        if !self.adaptation_frozen {
+        if !self.adaptation_frozen && header.timestamp_ns >= self.hover_due_ns {
             self.hover_window.observe(thrust, velocity[2]);
+            let period_ns = self.period_ns();
+            self.hover_due_ns = (header.timestamp_ns / period_ns + 1) * period_ns;
         }
 
         let mut telemetry = self.telemetry(header);
@@ -255,12 +268,30 @@ impl PositionController {
         let setpoint = AttitudeSetpoint {
             header,
             pose_timestamp_ns: pose.header.timestamp_ns,
+            compute_ns: 0,
             roll_rad: roll as f32,
             pitch_rad: pitch as f32,
             yaw_rad: command.yaw_rad as f32,
             thrust_pwm: thrust as f32,
         };
         ControlOutput { setpoint, telemetry }
+    }
+
+    /// Books a tick at `now_ns` and returns the step it integrates, s: the
+    /// time since the last tick, but a whole period for the first tick and
+    /// for one a period or more after the last (a late or missed deadline
+    /// integrates one period, as a fixed-rate loop does).
+    fn step_s(&mut self, now_ns: u64) -> f64 {
+        let since_ns = self.last_tick_ns.replace(now_ns).map(|last| now_ns.saturating_sub(last));
+        match since_ns {
+            Some(since) if since < self.period_ns() => since as f64 * 1e-9,
+            _ => self.config.period_s(),
+        }
+    }
+
+    /// The period, ns (at least 1).
+    fn period_ns(&self) -> u64 {
+        ((self.config.period_s() * 1e9).round() as u64).max(1)
     }
 
     /// Telemetry stamped `header` with the weights and adaptive output as they
@@ -325,6 +356,7 @@ fn motors_off(header: SampleHeader, yaw: f64) -> AttitudeSetpoint {
     AttitudeSetpoint {
         header,
         pose_timestamp_ns: 0,
+        compute_ns: 0,
         roll_rad: 0.0,
         pitch_rad: 0.0,
         yaw_rad: yaw as f32,
@@ -337,5 +369,66 @@ fn fill_telemetry(telemetry: &mut ControllerTelemetry, terms: [PidTerms; 3]) {
         telemetry.pid_proportional[axis] = t.proportional as f32;
         telemetry.pid_integral[axis] = t.integral as f32;
         telemetry.pid_derivative[axis] = t.derivative as f32;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MS: u64 = 1_000_000;
+
+    /// A controller 2 cm below a 0.5 m take-off command, at rest.
+    fn flying(choice: ControllerChoice) -> (PositionController, PositionCommand) {
+        let mut law = PositionController::new(ControllerConfig::thesis(), choice, &VehicleParams::thesis(), 0.0);
+        let pose = Pose::new(SampleHeader::new(1, 0), [0.0, 0.0, 0.48], [1.0, 0.0, 0.0, 0.0], 1, true, 0.0);
+        law.observe_pose(&pose);
+        let command =
+            PositionCommand::new(SampleHeader::new(1, 0), [0.0, 0.0, 0.5], 0.0, [0.0; 3], 1, FlightPhase::TakingOff);
+        (law, command)
+    }
+
+    #[test]
+    fn steps_between_deadlines_integrate_only_the_time_since_the_last_step() {
+        let (mut deadlines_only, command) = flying(ControllerChoice::MracRbf);
+        let (mut with_poses, _) = flying(ControllerChoice::MracRbf);
+        deadlines_only.update(&command, SampleHeader::new(0, 0));
+        with_poses.update(&command, SampleHeader::new(0, 0));
+        for n in 1..=200u64 {
+            let deadline = SampleHeader::new(n * 5 * MS, n);
+            let a = deadlines_only.update(&command, deadline);
+            // A pose 1.7 ms after each deadline triggers a step of its own.
+            with_poses.update(&command, SampleHeader::new(n * 5 * MS - 3_300_000, n));
+            let b = with_poses.update(&command, deadline);
+            let (ia, ib) = (a.telemetry.pid_integral[2], b.telemetry.pid_integral[2]);
+            assert!((ia - ib).abs() <= 1e-3 * ia.abs().max(1.0), "altitude integral {ia} vs {ib} at deadline {n}");
+            let (ra, rb) = (a.telemetry.reference_model, b.telemetry.reference_model);
+            assert!((ra[0] - rb[0]).abs() < 1e-6 && (ra[1] - rb[1]).abs() < 1e-6, "reference {ra:?} vs {rb:?}");
+            // The hover window takes one tick per period, whatever triggered
+            // the ticks: its 200 (1 s) fill after the 200th deadline, not before.
+            let filled = (deadlines_only.hover_window.estimate_pwm(), with_poses.hover_window.estimate_pwm());
+            match filled {
+                (None, None) => assert!(n < 199, "not filled at deadline {n}"),
+                (Some(a), Some(b)) => {
+                    assert!(n >= 199, "filled early, at deadline {n}");
+                    assert!((a - b).abs() < 1e-3 * a, "hover estimates {a} vs {b}");
+                }
+                _ => panic!("one window filled before the other at deadline {n}: {filled:?}"),
+            }
+        }
+        assert!(deadlines_only.axes[2].integral() > 0.0, "the altitude error was integrated at all");
+    }
+
+    #[test]
+    fn a_late_step_integrates_one_period_as_a_fixed_rate_loop_does() {
+        let (mut law, command) = flying(ControllerChoice::Pid);
+        law.update(&command, SampleHeader::new(5 * MS, 0));
+        let before = law.axes[2].integral();
+        // 50 ms of silence (a stalled process): one period's worth, not ten.
+        law.update(&command, SampleHeader::new(55 * MS, 1));
+        let one_period = law.axes[2].integral() - before;
+        law.update(&command, SampleHeader::new(60 * MS, 2));
+        let next_period = law.axes[2].integral() - before - one_period;
+        assert!((one_period - next_period).abs() < 1e-9 * one_period.abs().max(1.0), "{one_period} vs {next_period}");
     }
 }

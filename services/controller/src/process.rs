@@ -1,20 +1,26 @@
-//! `controller`: the supervised position controller as a process. A 200 Hz
-//! absolute-deadline loop feeds every new `<vehicle>/pose` and the newest
-//! `<vehicle>/position-command` to [`SupervisedController`], with the
+//! `controller`: the supervised position controller as a process. A loop
+//! woken by its 200 Hz absolute deadlines and (with `compute_on =
+//! "pose-and-deadline"`) by every new `<vehicle>/pose` feeds the poses and
+//! the newest `<vehicle>/position-command` to [`SupervisedController`], with the
 //! operator's `<vehicle>/events` and the battery and link from
 //! `<vehicle>/vehicle-telemetry`; publishes `<vehicle>/setpoint`,
-//! `<vehicle>/controller-telemetry` and `<vehicle>/failsafe`, and counts its
-//! own deadline misses in the telemetry.
+//! `<vehicle>/controller-telemetry` and `<vehicle>/failsafe`. Each step's
+//! setpoint and telemetry carry its pose's timestamp, what woke it and how
+//! long it took from the wake-up; the telemetry counts missed deadlines.
 
+use std::ops::ControlFlow;
 use std::path::PathBuf;
 
+use crate::config::ComputeOn;
+use crate::pose_gate::PoseVerdict;
 use crate::{ControllerChoice, ControllerConfig, ExternalInputs, SupervisedController};
 use anyhow::Context;
 use clap::Parser;
 use failsafe::{Geofence, OperatorRequest};
 use ipc_types::{
-    node_with_prefix, open_publisher, open_subscriber, AttitudeSetpoint, ControllerTelemetry, FailsafeState,
-    FlightEvent, FlightEventKind, Heartbeat, Pose, PositionCommand, ProcessState, SampleHeader, VehicleTelemetry,
+    monotonic_now_ns, node_with_prefix, open_publisher, open_subscriber, AttitudeSetpoint, BusListener, ComputeTrigger,
+    ControllerTelemetry, FailsafeState, FlightEvent, FlightEventKind, Heartbeat, Pose, PositionCommand, ProcessState,
+    SampleHeader, VehicleTelemetry,
 };
 use runtime::DeadlineTimer;
 use vehicle::VehicleParams;
@@ -89,17 +95,28 @@ pub fn main() -> anyhow::Result<()> {
     tracing::info!(controller = choice.name(), rate_hz = config.rate_hz, geofence = ?args.geofence, "controlling");
 
     let mut timer = DeadlineTimer::at_rate_hz(config.rate_hz);
+    // With poses as a trigger the loop also wakes on the pose stream's event.
+    let wake_on: Vec<&BusListener> = match config.compute_on {
+        ComputeOn::PoseAndDeadline => vec![poses.listener()],
+        ComputeOn::Deadline => Vec::new(),
+    };
     let mut command: Option<PositionCommand> = None;
     let mut newest_vehicle: Option<VehicleTelemetry> = None;
     let mut heard: [Option<u64>; FLIGHT_CRITICAL.len()] = [None; FLIGHT_CRITICAL.len()];
     let mut last_action = law.decision().action;
     let mut sequence = 0u64;
-    while !runtime::shutdown::requested() {
-        timer.wait();
+    runtime::wake_loop(&wake_on, &mut timer, |wake| -> anyhow::Result<ControlFlow<()>> {
         heartbeat.beat(ProcessState::Running);
+        let mut fresh_pose = false;
         poses.drain(|pose| {
-            law.observe_pose(&pose);
+            fresh_pose |= law.observe_pose(&pose) == PoseVerdict::Usable;
         })?;
+        // Between deadlines only a pose the law can use is worth a step.
+        let trigger = match (wake.deadline, fresh_pose) {
+            (Some(_), _) => ComputeTrigger::Deadline,
+            (None, true) => ComputeTrigger::Pose,
+            (None, false) => return Ok(ControlFlow::Continue(())),
+        };
         if let Some(newest) = commands.latest()? {
             command = Some(newest);
         }
@@ -118,7 +135,7 @@ pub fn main() -> anyhow::Result<()> {
             Ok(_) => {}
             Err(e) => tracing::warn!("ignored event: {e}"),
         })?;
-        let header = SampleHeader::now(sequence);
+        let header = SampleHeader::new(wake.woke_ns, sequence);
         let external = ExternalInputs {
             heartbeat_age_ns: heard.iter().flatten().min().map(|&t| header.timestamp_ns.saturating_sub(t)),
             link_lost: newest_vehicle
@@ -127,7 +144,11 @@ pub fn main() -> anyhow::Result<()> {
             operator,
         };
         let mut out = law.update(command.as_ref(), header, &external);
-        out.control.telemetry.deadline_misses = timer.missed_count();
+        let compute_ns = monotonic_now_ns().saturating_sub(wake.woke_ns);
+        out.control.setpoint.compute_ns = compute_ns;
+        out.control.telemetry.compute_ns = compute_ns;
+        out.control.telemetry.trigger = trigger.as_u8();
+        out.control.telemetry.deadline_misses = wake.missed_deadlines;
         let decision = law.decision();
         if decision.action != last_action {
             tracing::warn!(action = ?decision.action, reason = ?decision.reason, "failsafe");
@@ -146,9 +167,10 @@ pub fn main() -> anyhow::Result<()> {
             }
         }
         sequence += 1;
-    }
+        Ok(ControlFlow::Continue(()))
+    })?;
     tracing::info!(
-        ticks = sequence,
+        steps = sequence,
         late_ticks = timer.late_count(),
         missed_deadlines = timer.missed_count(),
         "stopped"

@@ -1,13 +1,15 @@
 //! The MRAC reference model (eq 4.33) on height above ground, discretized
-//! exactly for the loop period (zero-order hold on the command).
+//! exactly (zero-order hold on the command) for the loop period, or for any
+//! shorter step when a fresh pose triggers one between deadlines.
 
 use nalgebra::{Matrix2, Vector2};
 
-/// x_ref' = A x_ref + B h_cmd, stepped at a fixed period.
+/// x_ref' = A x_ref + B h_cmd, stepped at a fixed period (or over a given step).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReferenceModel {
     a: Matrix2<f64>,
     b: Vector2<f64>,
+    dt_s: f64,
     a_d: Matrix2<f64>,
     b_d: Vector2<f64>,
     state: Vector2<f64>,
@@ -16,9 +18,8 @@ pub struct ReferenceModel {
 impl ReferenceModel {
     /// The model `a`, `b` discretized for period `dt_s`.
     pub fn new(a: Matrix2<f64>, b: Vector2<f64>, dt_s: f64) -> Self {
-        let a_d = (a * dt_s).exp();
-        let b_d = a.try_inverse().map(|inv| inv * (a_d - Matrix2::identity()) * b).unwrap_or(b * dt_s);
-        Self { a, b, a_d, b_d, state: Vector2::zeros() }
+        let (a_d, b_d) = discretize(&a, &b, dt_s);
+        Self { a, b, dt_s, a_d, b_d, state: Vector2::zeros() }
     }
 
     /// State matrix A.
@@ -34,6 +35,18 @@ impl ReferenceModel {
     /// Advances one period with command `height_cmd_m` and returns the new state.
     pub fn step(&mut self, height_cmd_m: f64) -> Vector2<f64> {
         self.state = self.a_d * self.state + self.b_d * height_cmd_m;
+        self.state
+    }
+
+    /// Advances the state by `dt_s` (s) with the command held and returns it:
+    /// [`ReferenceModel::step`] for the period, the exact discretization for
+    /// any other step.
+    pub fn step_over(&mut self, height_cmd_m: f64, dt_s: f64) -> Vector2<f64> {
+        if dt_s == self.dt_s {
+            return self.step(height_cmd_m);
+        }
+        let (a_d, b_d) = discretize(&self.a, &self.b, dt_s);
+        self.state = a_d * self.state + b_d * height_cmd_m;
         self.state
     }
 
@@ -63,6 +76,13 @@ impl ReferenceModel {
     }
 }
 
+/// `A_d = e^(A dt)`, `B_d = A^-1 (A_d - I) B` (zero-order hold; `B dt` if A is singular).
+fn discretize(a: &Matrix2<f64>, b: &Vector2<f64>, dt_s: f64) -> (Matrix2<f64>, Vector2<f64>) {
+    let a_d = (a * dt_s).exp();
+    let b_d = a.try_inverse().map(|inv| inv * (a_d - Matrix2::identity()) * b).unwrap_or(b * dt_s);
+    (a_d, b_d)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -80,6 +100,20 @@ mod tests {
         // Settled, the height stands still though the second state does not.
         assert!(model.height_rate_m_s(0.05).abs() < 1e-8);
         assert!((model.state()[1] - 0.1145 * 0.05).abs() < 1e-8);
+    }
+
+    #[test]
+    fn uneven_steps_reach_the_same_state_as_whole_periods() {
+        let a = Matrix2::new(0.0, 1.0, -5.416, -7.027);
+        let b = Vector2::new(-0.1145, 6.273);
+        let (mut even, mut uneven) = (ReferenceModel::new(a, b, 0.005), ReferenceModel::new(a, b, 0.005));
+        for _ in 0..200 {
+            even.step(0.03);
+            // A pose 1.7 ms into each period splits it in two.
+            uneven.step_over(0.03, 0.0017);
+            uneven.step_over(0.03, 0.0033);
+        }
+        assert!((even.state() - uneven.state()).norm() < 1e-12, "{} vs {}", even.state(), uneven.state());
     }
 
     #[test]

@@ -221,6 +221,7 @@ mod tests {
         AttitudeSetpoint {
             header: SampleHeader::now(0),
             pose_timestamp_ns: 0,
+            compute_ns: 0,
             roll_rad: roll,
             pitch_rad: pitch,
             yaw_rad: yaw,

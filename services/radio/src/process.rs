@@ -1,7 +1,9 @@
 //! The `radio` process: the Crazyradio link between the bus and one
 //! Crazyflie. Connects by URI (a timeout around every connect-time wait) and
-//! looks at the bus every millisecond: each new `<vehicle>/setpoint` goes out
-//! at once as a legacy RPYT setpoint, the newest is repeated after 10 ms
+//! wakes on every new setpoint, pose and flight event (their iceoryx2 event
+//! services) and at least every 5 ms (the watchdog's deadline): each new
+//! `<vehicle>/setpoint` goes out at once as a legacy RPYT setpoint, the
+//! newest is repeated after 10 ms
 //! without a newer one (the thrust-unlock zero packet first, never a setpoint
 //! older than 50 ms: in flight `notify_setpoint_stop` and the onboard
 //! high-level commander's `land` instead, on the floor a stop setpoint and
@@ -18,11 +20,13 @@
 //! true state then goes out on `<vehicle>/truth`. The radio itself knows
 //! nothing of the simulator.
 
+use std::ops::ControlFlow;
 use std::time::Duration;
 
+use anyhow::Context;
 use crazyflie_link::Connection;
 use ipc_types::{
-    monotonic_now_ns, node_with_prefix, open_publisher, open_subscriber, AttitudeSetpoint, FlightEvent,
+    monotonic_now_ns, node_with_prefix, open_listener, open_publisher, open_subscriber, AttitudeSetpoint, FlightEvent,
     FlightEventKind, Pose, ProcessState, SimTruth, VehicleTelemetry,
 };
 use std::sync::Arc;
@@ -33,7 +37,7 @@ use tokio::sync::mpsc::error::TrySendError;
 use crate::arming::{self, ArmingInputs, ArmingLimits, Refusal, POSES_BEFORE_RESET};
 use crate::convert::external_pose_args;
 use crate::downlink::DownlinkWatch;
-use crate::service::{self, LinkHealth, Outgoing, SetpointGate, TelemetryAssembler, POLL_RATE_HZ};
+use crate::service::{self, LinkHealth, Outgoing, SetpointGate, TelemetryAssembler, WATCHDOG_RATE_HZ};
 
 /// The radio's options, whatever the vehicle: flatten them into a command line.
 #[derive(Debug, Clone, clap::Args)]
@@ -158,12 +162,33 @@ enum SessionEnd {
     LinkLost(String),
 }
 
+/// Waits, on this thread, for a new setpoint, pose or flight event of
+/// `vehicle` or the watchdog's next deadline, and passes every wake-up to
+/// `wakes`; ends when the receiver is gone. Wake-ups nobody takes (while
+/// reconnecting) are dropped, not queued.
+fn forward_wakes(vehicle: &str, wakes: &tokio::sync::mpsc::Sender<runtime::Wake>) -> anyhow::Result<()> {
+    let node = node_with_prefix("radio-wakes", None)?;
+    let listeners = [
+        open_listener::<AttitudeSetpoint>(&node, vehicle)?,
+        open_listener::<Pose>(&node, vehicle)?,
+        open_listener::<FlightEvent>(&node, vehicle)?,
+    ];
+    let mut timer = runtime::DeadlineTimer::at_rate_hz(WATCHDOG_RATE_HZ);
+    runtime::wake_loop(&listeners.iter().collect::<Vec<_>>(), &mut timer, |wake| {
+        Ok::<_, anyhow::Error>(match wakes.try_send(wake) {
+            Err(TrySendError::Closed(_)) => ControlFlow::Break(()),
+            _ => ControlFlow::Continue(()),
+        })
+    })
+}
+
 async fn run(args: &LinkArgs, link: &Link) -> anyhow::Result<()> {
     let timeout = Duration::from_secs_f64(args.connect_timeout_s);
-    // tokio's timers are millisecond-grained: the 1 kHz poll comes from an
-    // absolute-deadline timer on a thread of its own.
-    // It starts with the first connection, so connecting is not counted as missed ticks.
-    let (tick_tx, mut ticks) = tokio::sync::mpsc::channel::<runtime::Tick>(4);
+    // tokio's timers are millisecond-grained and iceoryx2's listeners block:
+    // a thread of its own waits for a new setpoint, pose or event or the
+    // watchdog's deadline and passes each wake-up on. It starts with the
+    // first connection, so connecting is not counted as missed deadlines.
+    let (tick_tx, mut ticks) = tokio::sync::mpsc::channel::<runtime::Wake>(4);
     let mut tick_tx = Some(tick_tx);
     let mut gate = SetpointGate::default();
     let mut counters = Counters::default();
@@ -226,10 +251,11 @@ async fn run(args: &LinkArgs, link: &Link) -> anyhow::Result<()> {
             bus_node = Some((node, bus));
         }
         if let Some(tick_tx) = tick_tx.take() {
+            let vehicle = args.vehicle.name.clone();
             std::thread::spawn(move || {
-                let mut timer = runtime::DeadlineTimer::at_rate_hz(POLL_RATE_HZ);
-                // Ticks nobody takes (while reconnecting) are dropped, not queued.
-                while !matches!(tick_tx.try_send(timer.wait()), Err(TrySendError::Closed(_))) {}
+                if let Err(e) = forward_wakes(&vehicle, &tick_tx) {
+                    tracing::error!("{e:#}");
+                }
             });
         }
         let Some((_, bus)) = &mut bus_node else { unreachable!("the bus was opened above") };
@@ -294,12 +320,12 @@ async fn session(
     bus: &mut Bus,
     cf: &crazyflie_lib::Crazyflie,
     mut logs: tokio::sync::mpsc::UnboundedReceiver<service::LogSample>,
-    ticks: &mut tokio::sync::mpsc::Receiver<runtime::Tick>,
+    ticks: &mut tokio::sync::mpsc::Receiver<runtime::Wake>,
     gate: &mut SetpointGate,
     counters: &mut Counters,
 ) -> anyhow::Result<SessionEnd> {
     let lost = |e: crazyflie_lib::Error| SessionEnd::LinkLost(e.to_string());
-    let period_ns = (1e9 / POLL_RATE_HZ) as u64;
+    let period_ns = (1e9 / WATCHDOG_RATE_HZ) as u64;
     let mut telemetry = TelemetryAssembler::default();
     let mut newest: Option<AttitudeSetpoint> = None;
     let mut stats_timer = tokio::time::interval(Duration::from_secs(1));
@@ -320,11 +346,14 @@ async fn session(
     while !runtime::shutdown::requested() {
         tokio::select! {
             reason = &mut disconnected => return Ok(SessionEnd::LinkLost(reason)),
-            Some(tick) = ticks.recv() => {
-                // Late: woke more than 0.2 periods after the deadline; missed: deadlines skipped.
-                counters.late_ticks += u64::from(tick.lateness_ns * 5 > period_ns);
-                counters.missed_ticks += last_index.map_or(0, |last: u64| tick.index.saturating_sub(last + 1));
-                last_index = Some(tick.index);
+            wake = ticks.recv() => {
+                let wake = wake.context("the radio's wake-up thread ended")?;
+                if let Some(tick) = wake.deadline {
+                    // Late: woke more than 0.2 periods after the deadline; missed: deadlines skipped.
+                    counters.late_ticks += u64::from(tick.lateness_ns * 5 > period_ns);
+                    counters.missed_ticks += last_index.map_or(0, |last: u64| tick.index.saturating_sub(last + 1));
+                    last_index = Some(tick.index);
+                }
                 bus.heartbeat.beat(if stalled { ProcessState::Degraded } else { ProcessState::Running });
                 let now_ns = monotonic_now_ns();
                 if let Some((publisher, vehicle)) = &bus.truth {

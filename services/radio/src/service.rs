@@ -24,10 +24,10 @@ pub const MAX_SETPOINT_AGE_NS: u64 = 50_000_000;
 /// which it flies its blind descent without a pose), so the radio stops the
 /// motors only when the controller failed to notice a frozen motion capture.
 pub const MAX_POSE_AGE_NS: u64 = 250_000_000;
-/// How often the radio looks at the bus (setpoints, poses, events), Hz: a
-/// new setpoint waits at most 1 ms for the link, so the link carries the
-/// controller's 200 Hz.
-pub const POLL_RATE_HZ: f64 = 1000.0;
+/// The radio's deadline rate, Hz. A new setpoint, pose or event wakes the
+/// radio at once (their event services); the deadlines are the watchdog's
+/// beat: setpoint staleness, the downlink, the emergency stop's repeats.
+pub const WATCHDOG_RATE_HZ: f64 = 200.0;
 /// The high-level commander's `land` aims here, m, world z: 5 cm into the
 /// floor of the motion-capture frame (Motive's ground plane), so the plan
 /// reaches the floor still descending and the position controller holds the
@@ -525,6 +525,7 @@ mod tests {
         AttitudeSetpoint {
             header: SampleHeader { timestamp_ns: t_ns, ..SampleHeader::now(0) },
             pose_timestamp_ns: t_ns,
+            compute_ns: 0,
             roll_rad: 0.0,
             pitch_rad: 0.0,
             yaw_rad: 0.0,

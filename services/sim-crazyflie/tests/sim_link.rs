@@ -49,6 +49,7 @@ async fn setpoints_reach_the_link_at_200_hz_with_the_legacy_layout_and_signs() {
                     newest = Some(AttitudeSetpoint {
                     header: SampleHeader::now(sequence),
                     pose_timestamp_ns: 0,
+                    compute_ns: 0,
                     roll_rad: 0.1,
                     pitch_rad: 0.05,
                     yaw_rad: 0.3,
@@ -189,6 +190,7 @@ async fn after_a_link_loss_the_lib_sees_the_disconnect_and_a_new_connection_find
     let sp = AttitudeSetpoint {
         header: SampleHeader::now(0),
         pose_timestamp_ns: 0,
+        compute_ns: 0,
         roll_rad: 0.0,
         pitch_rad: 0.0,
         yaw_rad: 0.0,
