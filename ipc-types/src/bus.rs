@@ -1,6 +1,9 @@
-//! Typed publishers and subscribers: each opens a stream's publish-subscribe
-//! service together with its paired event service of the same name, with the
-//! quality of service from [`crate::qos`].
+//! Typed publishers and subscribers and untyped listeners: each opens a
+//! stream's publish-subscribe service together with its paired event service
+//! of the same name, with the quality of service from [`crate::qos`]. A
+//! publisher notifies the stream's listeners after every sample; a process
+//! that waits for samples opens a listener beside its subscriber, one that
+//! polls opens none (and costs the publisher no notification).
 
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
@@ -18,8 +21,8 @@ use crate::{BusError, Payload};
 /// services outside `ipc-types` name it by this alias, not by iceoryx2's types.
 pub type BusNode = Node<ipc::Service>;
 
-/// The iceoryx2 listener of a stream's event service, as
-/// [`StreamSubscriber::listener`] returns it: what a `WaitSet` attaches.
+/// The iceoryx2 listener of a stream's event service, as [`open_listener`]
+/// returns it: what a `WaitSet` attaches.
 pub type BusListener = Listener<ipc::Service>;
 
 /// Environment variable read by [`node_with_prefix`] when no prefix is given.
@@ -75,13 +78,12 @@ pub struct StreamPublisher<T: Payload> {
     notifier: Notifier<ipc::Service>,
 }
 
-/// Receives `T` from its stream; [`StreamSubscriber::listener`] is what a
-/// `WaitSet` attaches to be woken when a sample arrives.
+/// Receives `T` from its stream; to be woken when a sample arrives, wait on
+/// the stream's [`open_listener`].
 #[derive(Debug)]
 pub struct StreamSubscriber<T: Payload> {
     service: String,
     subscriber: Subscriber<ipc::Service, T, ()>,
-    listener: Listener<ipc::Service>,
 }
 
 /// Opens (or creates) the publish-subscribe and event services of `T`'s
@@ -113,15 +115,15 @@ pub fn open_publisher<T: Payload>(node: &Node<ipc::Service>, vehicle: &str) -> R
 }
 
 /// Opens (or creates) the publish-subscribe and event services of `T`'s
-/// stream for `vehicle` and a subscriber plus listener on them, and connects
-/// it to the publishers that exist already.
+/// stream for `vehicle` and a subscriber on them, and connects it to the
+/// publishers that exist already.
 ///
 /// A publisher that appears later is connected by this subscriber's next
 /// [`StreamSubscriber::drain`] or [`StreamSubscriber::latest`]; events it
 /// sends beyond the first 64 before then are lost without an error (an
 /// iceoryx2 limit: an unconnected queue cannot push back). Drain promptly.
 pub fn open_subscriber<T: Payload>(node: &Node<ipc::Service>, vehicle: &str) -> Result<StreamSubscriber<T>, BusError> {
-    let (service, pubsub, events) = open_services::<T>(node, vehicle)?;
+    let (service, pubsub, _) = open_services::<T>(node, vehicle)?;
     let subscriber = pubsub
         .subscriber_builder()
         .buffer_size(T::STREAM.qos().buffer)
@@ -131,13 +133,13 @@ pub fn open_subscriber<T: Payload>(node: &Node<ipc::Service>, vehicle: &str) -> 
     // a publisher cannot tell that its queue is full, and on the events
     // stream it would then drop samples without an error.
     subscriber.has_samples().map_err(ipc_error(&service, "connect to publishers"))?;
-    let listener = events.listener_builder().create().map_err(ipc_error(&service, "create listener"))?;
-    Ok(StreamSubscriber { service, subscriber, listener })
+    Ok(StreamSubscriber { service, subscriber })
 }
 
 /// Opens (or creates) the event service of `T`'s stream for `vehicle` and a
-/// listener on it alone: for a thread that only needs to be woken when a
-/// sample is published (the samples are read elsewhere).
+/// listener on it: notified after every sample published on the stream, for
+/// a `WaitSet` to wake on (the samples are read with a [`StreamSubscriber`]).
+/// Whoever waits on it clears its notifications (`try_wait`).
 pub fn open_listener<T: Payload>(node: &Node<ipc::Service>, vehicle: &str) -> Result<BusListener, BusError> {
     let (service, _, events) = open_services::<T>(node, vehicle)?;
     events.listener_builder().create().map_err(ipc_error(&service, "create listener"))
@@ -173,8 +175,7 @@ impl<T: Payload> StreamPublisher<T> {
 
 impl<T: Payload> StreamSubscriber<T> {
     /// Takes every queued sample and returns the newest, or `None` if none
-    /// arrived since the last call. Also clears the listener's pending
-    /// notifications, so a `WaitSet` does not wake again for samples already read.
+    /// arrived since the last call.
     pub fn latest(&self) -> Result<Option<T>, BusError> {
         let mut newest = None;
         self.drain(|sample| newest = Some(sample))?;
@@ -182,22 +183,14 @@ impl<T: Payload> StreamSubscriber<T> {
     }
 
     /// Hands every queued sample, oldest first, to `f` and returns how many
-    /// there were. Clears the listener's pending notifications first, so a
-    /// sample arriving meanwhile still leaves a notification behind.
+    /// there were.
     pub fn drain(&self, mut f: impl FnMut(T)) -> Result<usize, BusError> {
-        self.listener.try_wait(|_| {}).map_err(ipc_error(&self.service, "clear notifications"))?;
         let mut count = 0;
         while let Some(sample) = self.subscriber.receive().map_err(ipc_error(&self.service, "receive sample"))? {
             f(*sample.payload());
             count += 1;
         }
         Ok(count)
-    }
-
-    /// The listener of the paired event service, notified after every sample;
-    /// attach it to a `WaitSet` with `attach_notification`.
-    pub fn listener(&self) -> &BusListener {
-        &self.listener
     }
 
     /// The iceoryx2 service name, `<vehicle>/<stream>`.

@@ -20,6 +20,7 @@ fn header(sequence: u64) -> SampleHeader {
 /// Publishes `sample`, checks the listener fires and the same value comes out.
 fn assert_round_trip<T: Payload>(node: &IsolatedNode, sample: T) {
     let subscriber = open_subscriber::<T>(node, VEHICLE).unwrap();
+    let listener = open_listener::<T>(node, VEHICLE).unwrap();
     let publisher = open_publisher::<T>(node, VEHICLE).unwrap();
     assert_eq!(publisher.service_name(), subscriber.service_name());
     assert_eq!(publisher.service_name(), T::STREAM.service_name(VEHICLE).unwrap());
@@ -27,7 +28,7 @@ fn assert_round_trip<T: Payload>(node: &IsolatedNode, sample: T) {
     publisher.publish(sample).unwrap();
 
     let mut notifications = 0;
-    subscriber.listener().timed_wait(|_| notifications += 1, WAIT).unwrap();
+    listener.timed_wait(|_| notifications += 1, WAIT).unwrap();
     assert!(notifications > 0, "{}: listener not notified", publisher.service_name());
     assert_eq!(subscriber.latest().unwrap(), Some(sample));
     assert_eq!(subscriber.latest().unwrap(), None);
@@ -184,9 +185,10 @@ fn non_finite_samples_are_refused() {
 fn waitset_wakes_on_a_published_sample() {
     let node = isolated_node("waitset");
     let subscriber = open_subscriber::<Heartbeat>(&node, VEHICLE).unwrap();
+    let listener = open_listener::<Heartbeat>(&node, VEHICLE).unwrap();
     let publisher = open_publisher::<Heartbeat>(&node, VEHICLE).unwrap();
     let waitset = WaitSetBuilder::new().create::<ipc::Service>().unwrap();
-    let guard = waitset.attach_notification(subscriber.listener()).unwrap();
+    let guard = waitset.attach_notification(&listener).unwrap();
 
     let heartbeat = Heartbeat::new(header(1), "recorder", ProcessState::Starting, 0.1);
     publisher.publish(heartbeat).unwrap();

@@ -5,12 +5,14 @@
 
 mod criticality;
 pub mod defaults;
+pub mod latency;
 mod liveness;
 mod monitor;
 pub mod process_table;
 mod processes;
 pub mod profile;
-mod summary;
+mod resources;
+pub mod summary;
 
 use std::collections::HashMap;
 use std::path::PathBuf;
@@ -47,8 +49,8 @@ pub struct LaunchOptions {
     pub json: Option<PathBuf>,
 }
 
-/// Launches `options.profile`; returns whether every process ended well.
-pub fn run(options: &LaunchOptions) -> anyhow::Result<bool> {
+/// Launches `options.profile`; returns the summary it printed (and wrote).
+pub fn run(options: &LaunchOptions) -> anyhow::Result<Summary> {
     let profile = Profile::load(&options.profile)?;
     let shown_as = options.shown_as.clone().unwrap_or_else(|| profile.source.display().to_string());
     let planned = process_table::plan(&profile, options.record.as_deref());
@@ -122,6 +124,8 @@ pub fn run(options: &LaunchOptions) -> anyhow::Result<bool> {
         }
     }
     let duration_s = started.elapsed().as_secs_f64();
+    // Read while they still run: a process that has exited has no /proc entry.
+    let usages: Vec<Option<resources::Usage>> = launched.iter().map(|p| resources::usage(p.pid())).collect();
     let statuses = stop_all(&mut launched);
     for monitor in &mut monitors {
         monitor.poll()?;
@@ -131,7 +135,8 @@ pub fn run(options: &LaunchOptions) -> anyhow::Result<bool> {
         .iter()
         .zip(&statuses)
         .zip(&ended_early)
-        .map(|((p, status), &ended_early_at_s)| ProcessSummary {
+        .zip(&usages)
+        .map(|(((p, status), &ended_early_at_s), usage)| ProcessSummary {
             name: p.label.clone(),
             exit: status.to_string(),
             ok: status.success() && ended_early_at_s.is_none(),
@@ -139,6 +144,8 @@ pub fn run(options: &LaunchOptions) -> anyhow::Result<bool> {
             ended_early_at_s,
             hangs: liveness.episodes(&p.label),
             notes: p.notes(),
+            peak_rss_mb: usage.map(|u| u.peak_rss_mb),
+            cpu_percent: usage.map(|u| 100.0 * u.cpu_s / duration_s),
         })
         .collect();
     let summary = Summary {
@@ -159,7 +166,7 @@ pub fn run(options: &LaunchOptions) -> anyhow::Result<bool> {
         std::fs::write(file, serde_json::to_string_pretty(&summary)?)
             .with_context(|| format!("write {}", file.display()))?;
     }
-    Ok(summary.processes.iter().all(|p| p.ok))
+    Ok(summary)
 }
 
 /// Books the processes that ended since the last call (`ended_early[i]`:

@@ -1,14 +1,19 @@
 //! What `flightstack launch` watches on the bus while the processes fly: the
 //! statistics of every stream of a vehicle, the newest heartbeat of each of
-//! its processes, and the flight trace (height, command, reference, weights
-//! at the controller's rate) that the experiment's scoring reads.
+//! its processes, the flight trace (height, command, reference, weights at
+//! the controller's deadlines) that the experiment's scoring reads, and the
+//! controller's timing.
 
 use std::collections::BTreeMap;
 
-use ipc_types::{BusError, BusNode, FailsafeAction, FailsafeReason, FlightPhase, Pose, PositionCommand, Stream};
+use ipc_types::{
+    BusError, BusNode, ComputeTrigger, FailsafeAction, FailsafeReason, FlightPhase, Pose, PositionCommand, Stream,
+};
 use recorder::{AnySample, AnySubscriber, StreamStats};
 
 use experiment::TraceSample;
+
+use crate::latency::TimingWatch;
 
 /// One vehicle's streams as `launch` sees them.
 #[derive(Debug)]
@@ -32,6 +37,8 @@ pub struct VehicleMonitor {
     pub mission_start_ns: Option<u64>,
     /// Every change of the failsafe supervisor's action: (bus time ns, action, reason).
     pub failsafe_changes: Vec<(u64, FailsafeAction, FailsafeReason)>,
+    /// The controller's timing: pose to setpoint, period, compute time.
+    pub timing: TimingWatch,
     ground_z_m: f64,
     pose: Option<Pose>,
     command: Option<PositionCommand>,
@@ -54,6 +61,7 @@ impl VehicleMonitor {
             deadline_misses: 0,
             mission_start_ns: None,
             failsafe_changes: Vec::new(),
+            timing: TimingWatch::default(),
             ground_z_m,
             pose: None,
             command: None,
@@ -86,6 +94,7 @@ impl VehicleMonitor {
         self.stats.entry(sample.stream().suffix()).or_default().observe(&sample.header());
         match sample {
             AnySample::Pose(pose) => {
+                self.timing.pose(&pose);
                 self.max_pose_latency_s = self.max_pose_latency_s.max(f64::from(pose.latency_s));
                 if pose.is_tracking_valid() {
                     self.pose = Some(pose);
@@ -96,11 +105,18 @@ impl VehicleMonitor {
                 self.command = Some(command);
             }
             AnySample::AttitudeSetpoint(setpoint) => {
+                self.timing.setpoint(&setpoint);
                 self.first_setpoint_ns.get_or_insert(setpoint.header.timestamp_ns);
                 self.thrust_pwm = f64::from(setpoint.thrust_pwm);
             }
             AnySample::ControllerTelemetry(telemetry) => {
                 self.deadline_misses = telemetry.deadline_misses;
+                self.timing.telemetry(&telemetry);
+                // The trace is sampled at the deadlines (a period apart, as
+                // the scoring expects); steps a pose triggered fly between them.
+                if telemetry.trigger() != Ok(ComputeTrigger::Deadline) {
+                    return;
+                }
                 let (Some(start), Some(pose), Some(command)) = (self.mission_start_ns, self.pose, self.command) else {
                     return;
                 };

@@ -8,6 +8,7 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 
 use super::criticality::Criticality;
+use super::latency::{ControlTiming, Percentiles};
 use super::liveness::HangEpisode;
 use super::monitor::VehicleMonitor;
 use super::profile::VehicleProfile;
@@ -35,6 +36,8 @@ pub struct VehicleSummary {
     pub flown_s: f64,
     /// Deadlines the controller missed.
     pub deadline_misses: u64,
+    /// The controller's timing: NatNet datagram to setpoint, deadline period, compute time.
+    pub timing: ControlTiming,
     /// Largest motion-capture latency, ms.
     pub max_pose_latency_ms: f64,
     /// When the first attitude setpoint was sent, s after the processes were started.
@@ -76,6 +79,18 @@ pub struct ProcessSummary {
     /// What it reported for the summary (e.g. `mocap`: the NatNet version
     /// and camera clock negotiated with Motive).
     pub notes: Vec<String>,
+    /// Its peak resident memory, MB; `None` if it had ended before the stop.
+    pub peak_rss_mb: Option<f64>,
+    /// The CPU time it used over the run's wall time, % of one core; `None`
+    /// if it had ended before the stop.
+    pub cpu_percent: Option<f64>,
+}
+
+impl Summary {
+    /// Whether every process ran to the end and exited with 0.
+    pub fn all_ok(&self) -> bool {
+        self.processes.iter().all(|p| p.ok)
+    }
 }
 
 /// Everything `launch --json` writes.
@@ -116,6 +131,7 @@ pub fn vehicle_summary(monitor: &VehicleMonitor, vehicle: &VehicleProfile, start
         controller: vehicle.choice.name().to_owned(),
         flown_s,
         deadline_misses: monitor.deadline_misses,
+        timing: monitor.timing.timing(),
         max_pose_latency_ms: monitor.max_pose_latency_s * 1e3,
         first_setpoint_s: monitor.first_setpoint_ns.map(|ns| ns.saturating_sub(start_ns) as f64 * 1e-9),
         tracking: score(&multi_process, &vehicle.mission, &vehicle.controller),
@@ -162,6 +178,7 @@ pub fn print(summary: &Summary) {
             "\n{name}: {} flew {:.1} s; controller deadline misses {}; largest mocap latency {:.2} ms",
             v.controller, v.flown_s, v.deadline_misses, v.max_pose_latency_ms
         );
+        print_timing(&v.timing);
         println!("{:<10} {:<16} {:>16} {:>16}", "section", "index", "multi-process", "lockstep");
         for (label, flight, lockstep) in [
             ("take-off", &v.tracking.takeoff, &v.lockstep.takeoff),
@@ -186,6 +203,11 @@ pub fn print(summary: &Summary) {
             println!("failsafe at {:.2} s: {} ({})", change.at_s, change.action, change.reason);
         }
     }
+    println!("\n{:<32} {:>14} {:>14}", "process", "peak RSS (MB)", "CPU (% core)");
+    for p in &summary.processes {
+        let show = |v: Option<f64>| v.map_or("-".to_owned(), |v| format!("{v:.1}"));
+        println!("{:<32} {:>14} {:>14}", p.name, show(p.peak_rss_mb), show(p.cpu_percent));
+    }
     for p in &summary.processes {
         for note in &p.notes {
             println!("{}: {note}", p.name);
@@ -209,4 +231,25 @@ pub fn print(summary: &Summary) {
         None if failed => println!("the flight continued to its end despite the failures above"),
         None => {}
     }
+}
+
+/// The controller's timing, one line per figure.
+fn print_timing(timing: &ControlTiming) {
+    let row = |what: &str, p: &Percentiles, scale: f64, unit: &str| {
+        println!(
+            "{what:<36} median {:>8.3} {unit}  p99 {:>8.3} {unit}  p99.9 {:>8.3} {unit}  max {:>8.3} {unit}  (n={})",
+            p.median_ms * scale,
+            p.p99_ms * scale,
+            p.p999_ms * scale,
+            p.max_ms * scale,
+            p.count
+        )
+    };
+    row("NatNet datagram to setpoint", &timing.pose_to_setpoint, 1.0, "ms");
+    row("deadline period", &timing.deadline_period, 1.0, "ms");
+    row("compute", &timing.compute, 1e3, "us");
+    println!(
+        "steps: {} on deadlines, {} on fresh poses; {} poses unused",
+        timing.deadline_steps, timing.pose_steps, timing.poses_unused
+    );
 }

@@ -155,7 +155,7 @@ impl SynchronousMultiplexing for DeadlineFd {}
 #[cfg(test)]
 mod tests {
     use super::*;
-    use ipc_types::{node_with_prefix, open_publisher, open_subscriber, Pose, SampleHeader};
+    use ipc_types::{node_with_prefix, open_listener, open_publisher, open_subscriber, Pose, SampleHeader};
 
     fn pose(sequence: u64) -> Pose {
         Pose { header: SampleHeader::now(sequence), orientation_wxyz: [1.0, 0.0, 0.0, 0.0], ..Pose::default() }
@@ -166,11 +166,12 @@ mod tests {
         let prefix = format!("fs_wake_{}_", std::process::id());
         let node = node_with_prefix("wake-test", Some(&prefix)).unwrap();
         let poses = open_subscriber::<Pose>(&node, "cf1").unwrap();
+        let pose_listener = open_listener::<Pose>(&node, "cf1").unwrap();
         let publisher = open_publisher::<Pose>(&node, "cf1").unwrap();
         // 20 ms between deadlines; a pose published 2 ms after a deadline.
         let mut timer = DeadlineTimer::at_rate_hz(50.0);
         let mut wakes = Vec::new();
-        let result: Result<(), WakeError> = wake_loop(&[poses.listener()], &mut timer, |wake| {
+        let result: Result<(), WakeError> = wake_loop(&[&pose_listener], &mut timer, |wake| {
             let received = poses.latest().unwrap();
             wakes.push((wake, received.is_some(), monotonic_now_ns()));
             if wake.deadline.is_some_and(|t| t.index == 1) {

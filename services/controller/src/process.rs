@@ -18,9 +18,9 @@ use anyhow::Context;
 use clap::Parser;
 use failsafe::{Geofence, OperatorRequest};
 use ipc_types::{
-    monotonic_now_ns, node_with_prefix, open_publisher, open_subscriber, AttitudeSetpoint, BusListener, ComputeTrigger,
-    ControllerTelemetry, FailsafeState, FlightEvent, FlightEventKind, Heartbeat, Pose, PositionCommand, ProcessState,
-    SampleHeader, VehicleTelemetry,
+    monotonic_now_ns, node_with_prefix, open_listener, open_publisher, open_subscriber, AttitudeSetpoint, BusListener,
+    ComputeTrigger, ControllerTelemetry, FailsafeState, FlightEvent, FlightEventKind, Heartbeat, Pose, PositionCommand,
+    ProcessState, SampleHeader, VehicleTelemetry,
 };
 use runtime::DeadlineTimer;
 use vehicle::VehicleParams;
@@ -96,10 +96,11 @@ pub fn main() -> anyhow::Result<()> {
 
     let mut timer = DeadlineTimer::at_rate_hz(config.rate_hz);
     // With poses as a trigger the loop also wakes on the pose stream's event.
-    let wake_on: Vec<&BusListener> = match config.compute_on {
-        ComputeOn::PoseAndDeadline => vec![poses.listener()],
-        ComputeOn::Deadline => Vec::new(),
+    let pose_listener = match config.compute_on {
+        ComputeOn::PoseAndDeadline => Some(open_listener::<Pose>(&node, vehicle)?),
+        ComputeOn::Deadline => None,
     };
+    let wake_on: Vec<&BusListener> = pose_listener.iter().collect();
     let mut command: Option<PositionCommand> = None;
     let mut newest_vehicle: Option<VehicleTelemetry> = None;
     let mut heard: [Option<u64>; FLIGHT_CRITICAL.len()] = [None; FLIGHT_CRITICAL.len()];

@@ -46,6 +46,6 @@ pub fn run(args: LaunchArgs) -> anyhow::Result<()> {
     };
     let shown_as = defaults.as_ref().map(|_| format!("{DEFAULT_PROFILE} (built in)"));
     let options = LaunchOptions { profile, shown_as, duration_s: args.duration, record: args.record, json: args.json };
-    anyhow::ensure!(launch::run(&options)?, "a process failed (see the summary)");
+    anyhow::ensure!(launch::run(&options)?.all_ok(), "a process failed (see the summary)");
     Ok(())
 }
