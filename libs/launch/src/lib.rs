@@ -75,7 +75,7 @@ pub fn run(options: &LaunchOptions) -> anyhow::Result<Summary> {
         for vehicle in &instance.vehicles {
             heartbeat_labels.insert((vehicle.clone(), spec(binary).role.to_owned()), instance.label.clone());
         }
-        launched.push(Launched::start(&dir, binary, instance.label, &instance.args)?);
+        launched.push(Launched::start(&dir, binary, instance)?);
     }
     for p in &launched {
         eprintln!("[launch] started {} (pid {})", p.label, p.pid());

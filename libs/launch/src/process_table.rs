@@ -12,6 +12,8 @@
 
 use std::path::Path;
 
+use runtime::realtime::RealtimeSettings;
+
 use crate::criticality::Criticality;
 use crate::profile::{Profile, VehicleLink, VehicleProfile};
 
@@ -28,6 +30,9 @@ pub struct Instance {
     pub vehicles: Vec<String>,
     /// Its command line.
     pub args: Vec<String>,
+    /// Its real-time settings (`[vehicle.realtime.<role>]` of its
+    /// vehicles, which agree), passed as [`runtime::realtime::REALTIME_ENV`].
+    pub realtime: Option<RealtimeSettings>,
 }
 
 /// One kind of process.
@@ -177,13 +182,24 @@ fn path(p: &Path) -> String {
     p.display().to_string()
 }
 
+/// The real-time settings of the `role` process serving `vehicles`: the
+/// first given (the profile has checked that those given agree).
+fn realtime<'a>(vehicles: impl IntoIterator<Item = &'a VehicleProfile>, role: &str) -> Option<RealtimeSettings> {
+    vehicles.into_iter().find_map(|v| v.realtime.get(role)).cloned()
+}
+
 /// One instance per vehicle for which `args` gives a command line.
 fn per_vehicle(profile: &Profile, role: &str, args: impl Fn(&VehicleProfile) -> Option<Vec<String>>) -> Vec<Instance> {
     profile
         .vehicles
         .iter()
         .filter_map(|v| {
-            args(v).map(|args| Instance { label: format!("{}/{role}", v.name), vehicles: vec![v.name.clone()], args })
+            args(v).map(|args| Instance {
+                label: format!("{}/{role}", v.name),
+                vehicles: vec![v.name.clone()],
+                args,
+                realtime: realtime([v], role),
+            })
         })
         .collect()
 }
@@ -193,7 +209,7 @@ fn recorder(profile: &Profile, record: Option<&Path>) -> Vec<Instance> {
     let mut args = vec!["--out".to_owned(), path(out)];
     args.extend(profile.vehicles.iter().flat_map(|v| ["--vehicle".to_owned(), v.name.clone()]));
     let vehicles = profile.vehicles.iter().map(|v| v.name.clone()).collect();
-    vec![Instance { label: "recorder".into(), vehicles, args }]
+    vec![Instance { label: "recorder".into(), vehicles, args, realtime: realtime(&profile.vehicles, "recorder") }]
 }
 
 /// The simulated Motive's command port, unless the version is pinned (then
@@ -336,7 +352,12 @@ fn mocap_instance(stream: &[&VehicleProfile]) -> Instance {
         args.extend(["--natnet-version".into(), pinned.clone()]);
     }
     let vehicles: Vec<String> = stream.iter().map(|v| v.name.clone()).collect();
-    Instance { label: format!("{}/mocap", vehicles.join("+")), vehicles, args }
+    Instance {
+        label: format!("{}/mocap", vehicles.join("+")),
+        vehicles,
+        args,
+        realtime: realtime(stream.iter().copied(), "mocap"),
+    }
 }
 
 #[cfg(test)]

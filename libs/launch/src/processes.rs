@@ -11,6 +11,9 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context};
+use runtime::realtime::REALTIME_ENV;
+
+use crate::process_table::Instance;
 
 /// How long a process may take to stop after SIGTERM before it is killed.
 pub const STOP_GRACE: Duration = Duration::from_secs(5);
@@ -72,6 +75,19 @@ impl ProcessBinaries {
     }
 }
 
+/// The command that starts `instance` of `binary`: its arguments, and its
+/// real-time settings as JSON in [`REALTIME_ENV`] (without any, none: not
+/// even one `flightstack` inherited).
+fn instance_command(binaries: &ProcessBinaries, binary: &str, instance: &Instance) -> Command {
+    let mut command = binaries.command(binary);
+    command.args(&instance.args);
+    match &instance.realtime {
+        Some(settings) => command.env(REALTIME_ENV, serde_json::to_string(settings).expect("plain numbers and flags")),
+        None => command.env_remove(REALTIME_ENV),
+    };
+    command
+}
+
 /// The cargo profile whose output directory is `dir_name`.
 fn cargo_profile(dir_name: &str) -> &str {
     match dir_name {
@@ -97,12 +113,12 @@ pub struct Launched {
 pub const SUMMARY_PREFIX: &str = "SUMMARY: ";
 
 impl Launched {
-    /// Starts `binary` from `binaries` with `args`, forwarding its stdout and
-    /// stderr line by line to stderr as `[label] line` and keeping its
+    /// Starts `instance` of `binary` from `binaries`, forwarding its stdout
+    /// and stderr line by line to stderr as `[label] line` and keeping its
     /// [`SUMMARY_PREFIX`] lines.
-    pub fn start(binaries: &ProcessBinaries, binary: &str, label: String, args: &[String]) -> anyhow::Result<Self> {
-        let mut command = binaries.command(binary);
-        command.args(args).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped());
+    pub fn start(binaries: &ProcessBinaries, binary: &str, instance: Instance) -> anyhow::Result<Self> {
+        let mut command = instance_command(binaries, binary, &instance);
+        command.stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped());
         // SAFETY: prctl(PR_SET_PDEATHSIG) is async-signal-safe and touches
         // only the calling (child) process.
         unsafe {
@@ -113,8 +129,9 @@ impl Launched {
         }
         let mut child = command.spawn().with_context(|| format!("start {binary} ({:?})", command.get_program()))?;
         let notes = Arc::new(Mutex::new(Vec::new()));
-        forward(child.stdout.take(), label.clone(), notes.clone());
-        forward(child.stderr.take(), label.clone(), notes.clone());
+        forward(child.stdout.take(), instance.label.clone(), notes.clone());
+        forward(child.stderr.take(), instance.label.clone(), notes.clone());
+        let label = instance.label;
         Ok(Self { label, binary: binary.to_owned(), child, status: None, notes })
     }
 
@@ -183,4 +200,35 @@ fn forward(pipe: Option<impl Read + Send + 'static>, label: String, notes: Arc<M
             eprintln!("[{label}] {line}");
         }
     });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::process_table::plan;
+    use crate::profile::test_files::{vehicle, write};
+    use crate::profile::Profile;
+
+    /// The env var's value in `command`: `Some(None)` when removed.
+    fn realtime_env(command: &Command) -> Option<Option<String>> {
+        command
+            .get_envs()
+            .find(|(key, _)| *key == REALTIME_ENV)
+            .map(|(_, value)| value.map(|v| v.to_string_lossy().into_owned()))
+    }
+
+    #[test]
+    fn the_controller_gets_its_realtime_settings_in_its_environment_and_the_others_none() {
+        let table = "[vehicle.realtime.controller]\npriority = 80\nlock_memory = true\ncpus = [1]\n";
+        let file = write("realtime-command", &vehicle("cf1", None, "listen = \"127.0.0.1:1511\"", table));
+        let profile = Profile::load(&file).unwrap();
+        let binaries = ProcessBinaries::Beside(PathBuf::from("/nowhere"));
+        for (binary, instance) in plan(&profile, None) {
+            let command = instance_command(&binaries, binary, &instance);
+            let expected =
+                (binary == "controller").then(|| r#"{"priority":80,"lock_memory":true,"cpus":[1]}"#.to_owned());
+            assert_eq!(realtime_env(&command), Some(expected), "{binary}");
+            assert_eq!(command.get_args().count(), instance.args.len());
+        }
+    }
 }

@@ -2,12 +2,14 @@
 //! controller, mission and plant (simulated) or radio and vehicle file (real). TOML; paths are relative to the
 //! profile file; every error names the file and the key.
 
+use std::collections::BTreeMap;
 use std::net::{IpAddr, Ipv4Addr, SocketAddr};
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 use controller::{ControllerChoice, ControllerConfig};
 use failsafe::Geofence;
+use runtime::realtime::RealtimeSettings;
 use serde::Deserialize;
 use sim_plant::plant_file::PlantConfig;
 use vehicle::VehicleParams;
@@ -39,6 +41,8 @@ struct VehicleFile {
     geofence: Option<Geofence>,
     #[serde(default)]
     arming: ArmingFile,
+    #[serde(default)]
+    realtime: BTreeMap<String, RealtimeSettings>,
 }
 
 /// The radio's checks before the motors unlock (`[vehicle.arming]`): each
@@ -121,6 +125,9 @@ pub struct VehicleProfile {
     pub geofence: Option<Geofence>,
     /// The radio's checks before the motors unlock.
     pub arming: ArmingFile,
+    /// Opt-in real-time settings by process name (`[vehicle.realtime.<process>]`,
+    /// the process's role in the process table: `controller`, `radio`, ...).
+    pub realtime: BTreeMap<String, RealtimeSettings>,
 }
 
 /// How a vehicle is reached, from its `radio` and `plant` keys.
@@ -175,8 +182,50 @@ impl Profile {
             check_against_earlier(v, &vehicles[..i])
                 .map_err(|reason| anyhow::anyhow!("profile {}: vehicle[{i}]: {reason}", file.display()))?;
         }
-        Ok(Self { source: file.to_owned(), vehicles })
+        let profile = Self { source: file.to_owned(), vehicles };
+        check_realtime(&profile)?;
+        Ok(profile)
     }
+}
+
+/// Refuses a `[vehicle.realtime.<process>]` table naming no process of its
+/// vehicle, and vehicles sharing a process (`mocap` on one NatNet stream,
+/// the `recorder`) that give it different settings.
+fn check_realtime(profile: &Profile) -> anyhow::Result<()> {
+    // Every process that could run, the recorder too.
+    let planned = crate::process_table::plan(profile, Some(Path::new("recording.mcap")));
+    let role = |binary: &str| crate::process_table::spec(binary).role;
+    for (i, v) in profile.vehicles.iter().enumerate() {
+        let mut roles: Vec<&str> =
+            planned.iter().filter(|(_, instance)| instance.vehicles.contains(&v.name)).map(|(b, _)| role(b)).collect();
+        roles.dedup();
+        if let Some(name) = v.realtime.keys().find(|name| !roles.contains(&name.as_str())) {
+            bail!(
+                "profile {}: vehicle[{i}]: key `realtime.{name}`: {} runs no process {name:?} (its processes: {})",
+                profile.source.display(),
+                v.name,
+                roles.join(", ")
+            );
+        }
+    }
+    for (binary, instance) in &planned {
+        let given = |name: &String| {
+            profile.vehicles.iter().find(|v| v.name == *name).and_then(|v| v.realtime.get(role(binary)))
+        };
+        let mut settings = instance.vehicles.iter().filter_map(|name| given(name).map(|s| (name, s)));
+        if let Some((first, theirs)) = settings.next() {
+            if let Some((other, _)) = settings.find(|(_, s)| *s != theirs) {
+                bail!(
+                    "profile {}: key `realtime.{}`: {first} and {other} share one {} process but give it \
+                     different settings",
+                    profile.source.display(),
+                    role(binary),
+                    instance.label
+                );
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Whether the vehicle's own link process plays its Motive (`sim-plant`, or
@@ -274,6 +323,9 @@ fn resolve(v: VehicleFile, dir: &Path) -> anyhow::Result<VehicleProfile> {
         let ground_z = plant.floor_z_m + plant.vehicle.geometry.contact_offset_m;
         mission_inside(&mission, &mission_file, fence, ground_z)?;
     }
+    for (name, settings) in &v.realtime {
+        settings.check().map_err(|(key, reason)| anyhow::anyhow!("key `realtime.{name}.{key}`: {reason}"))?;
+    }
     Ok(VehicleProfile {
         name: v.name,
         choice,
@@ -292,6 +344,7 @@ fn resolve(v: VehicleFile, dir: &Path) -> anyhow::Result<VehicleProfile> {
         natnet_version: v.mocap.natnet_version,
         geofence: v.geofence,
         arming: v.arming,
+        realtime: v.realtime,
     })
 }
 
@@ -434,6 +487,64 @@ mod tests {
         let bad_controller = write("bad-controller", &pid.replace("\"pid\"", "\"lqr\""));
         let error = format!("{:#}", Profile::load(&bad_controller).unwrap_err());
         assert!(error.contains("vehicle[0]") && error.contains("`controller`") && error.contains("lqr"), "{error}");
+    }
+
+    #[test]
+    fn realtime_tables_name_a_process_of_the_vehicle_and_a_priority_from_1_to_99() {
+        let sim = |name: &str, extra: &str| vehicle(name, None, "listen = \"127.0.0.1:1511\"", extra);
+        let table = "[vehicle.realtime.controller]\npriority = 80\nlock_memory = true\ncpus = [1]\n\
+                     [vehicle.realtime.sim-plant]\ncpus = [0]\n";
+        let loaded = Profile::load(&write("realtime-ok", &sim("cf1", table))).unwrap();
+        let realtime = &loaded.vehicles[0].realtime;
+        assert_eq!(realtime["controller"], RealtimeSettings { priority: Some(80), lock_memory: true, cpus: vec![1] });
+        assert_eq!(realtime["sim-plant"].priority, None);
+        assert!(Profile::load(&write("realtime-none", &sim("cf1", ""))).unwrap().vehicles[0].realtime.is_empty());
+
+        let refused = |name: &str, text: String| format!("{:#}", Profile::load(&write(name, &text)).unwrap_err());
+        let error = refused("realtime-unknown", sim("cf1", "[vehicle.realtime.controler]\npriority = 80\n"));
+        assert!(
+            error.contains("profile.toml") && error.contains("`realtime.controler`") && error.contains("controller"),
+            "{error}"
+        );
+        let error = refused("realtime-not-here", sim("cf1", "[vehicle.realtime.radio]\npriority = 80\n"));
+        assert!(error.contains("`realtime.radio`") && error.contains("sim-plant"), "{error}");
+        let error = refused("realtime-zero", sim("cf1", "[vehicle.realtime.controller]\npriority = 0\n"));
+        assert!(error.contains("profile.toml") && error.contains("`realtime.controller.priority`"), "{error}");
+        let error = refused("realtime-key", sim("cf1", "[vehicle.realtime.controller]\nprio = 80\n"));
+        assert!(error.contains("profile.toml") && error.contains("prio"), "{error}");
+    }
+
+    /// The commented-out example of the deploy profiles loads once uncommented.
+    #[test]
+    fn the_deploy_profiles_realtime_example_loads() {
+        let example = "# [vehicle.realtime.controller]\n# priority = 80\n# lock_memory = true\n# cpus = [1]\n";
+        for name in ["sim", "lab"] {
+            let file = crate::repository_root().join(format!("deploy/{name}.toml"));
+            let text = std::fs::read_to_string(&file).unwrap();
+            assert!(text.contains(example), "{name}.toml has no realtime example");
+            let uncommented = file.with_file_name(format!(".{name}-realtime-{}.toml", std::process::id()));
+            std::fs::write(&uncommented, text.replace(example, &example.replace("# ", ""))).unwrap();
+            let loaded = Profile::load(&uncommented);
+            std::fs::remove_file(&uncommented).unwrap();
+            assert_eq!(loaded.unwrap().vehicles[0].realtime["controller"].cpus, [1], "{name}.toml");
+        }
+    }
+
+    #[test]
+    fn vehicles_sharing_a_process_agree_on_its_realtime_settings() {
+        let lab = "listen = \"0.0.0.0:1511\", server = \"10.0.0.5\"";
+        let real = |name: &str, id: i32, priority: u8| {
+            let extra = format!("rigid_body_id = {id}\n[vehicle.realtime.mocap]\npriority = {priority}\n");
+            vehicle(name, Some("radio://0/80/2M/E7E7E7E7E7"), lab, &extra)
+        };
+        let agreed = Profile::load(&write("realtime-shared", &(real("cf1", 1, 70) + &real("cf2", 2, 70)))).unwrap();
+        let mocap = crate::process_table::plan(&agreed, None).into_iter().find(|(b, _)| *b == "mocap").unwrap().1;
+        assert_eq!(mocap.realtime.and_then(|s| s.priority), Some(70));
+        let error = format!(
+            "{:#}",
+            Profile::load(&write("realtime-disagree", &(real("cf1", 1, 70) + &real("cf2", 2, 60)))).unwrap_err()
+        );
+        assert!(error.contains("`realtime.mocap`") && error.contains("cf1+cf2/mocap"), "{error}");
     }
 
     #[test]

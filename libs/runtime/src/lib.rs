@@ -1,13 +1,15 @@
 //! What every flightstack process binary shares: the absolute-deadline loop
 //! timer ([`DeadlineTimer`]), the loop woken by samples or its deadline
 //! ([`wake_loop`]), the SIGINT/SIGTERM shutdown flag
-//! ([`shutdown`]), the rate-limited heartbeat ([`HeartbeatSender`]) and the
-//! tracing setup ([`init_logging`]). No law.
+//! ([`shutdown`]), the rate-limited heartbeat ([`HeartbeatSender`]), the
+//! tracing setup ([`init_logging`]) and the opt-in real-time settings
+//! (SCHED_FIFO, `mlockall`, CPU affinity: [`realtime`]). No law.
 
 #![warn(missing_docs)]
 
 mod deadline;
 mod heartbeat;
+pub mod realtime;
 pub mod shutdown;
 mod wake;
 

@@ -66,6 +66,7 @@ fn parse_geofence(text: &str) -> Result<Geofence, String> {
 /// arguments, until SIGINT/SIGTERM.
 pub fn main() -> anyhow::Result<()> {
     runtime::init_logging();
+    runtime::realtime::apply_from_env();
     runtime::shutdown::install();
     let args = Args::parse();
     let choice = ControllerChoice::parse(&args.controller)

@@ -59,6 +59,7 @@ struct Args {
 /// arguments, until SIGINT/SIGTERM.
 pub fn main() -> anyhow::Result<()> {
     runtime::init_logging();
+    runtime::realtime::apply_from_env();
     runtime::shutdown::install();
     let args = Args::parse();
     check_distinct(&args.bodies).map_err(anyhow::Error::msg)?;

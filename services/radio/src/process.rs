@@ -107,6 +107,7 @@ struct Args {
 /// arguments, the Crazyflie at `--uri`, until SIGINT/SIGTERM.
 pub fn main() -> anyhow::Result<()> {
     runtime::init_logging();
+    runtime::realtime::apply_from_env();
     runtime::shutdown::install();
     let args = <Args as clap::Parser>::parse();
     anyhow::ensure!(

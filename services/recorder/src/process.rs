@@ -34,6 +34,7 @@ struct Args {
 /// arguments, until SIGINT/SIGTERM.
 pub fn main() {
     runtime::init_logging();
+    runtime::realtime::apply_from_env();
     runtime::shutdown::install();
     ignore_file_size_signal();
     if let Err(e) = run(&Args::parse()) {

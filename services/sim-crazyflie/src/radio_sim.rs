@@ -36,6 +36,7 @@ struct Args {
 /// arguments, until SIGINT/SIGTERM.
 pub fn main() -> anyhow::Result<()> {
     runtime::init_logging();
+    runtime::realtime::apply_from_env();
     runtime::shutdown::install();
     let args = Args::parse();
     // The simulated vehicle outlives its connections, like a real one.

@@ -89,6 +89,7 @@ fn telemetry(sim: &Simulation, sequence: u64) -> VehicleTelemetry {
 /// arguments, until SIGINT/SIGTERM.
 pub fn main() -> anyhow::Result<()> {
     runtime::init_logging();
+    runtime::realtime::apply_from_env();
     runtime::shutdown::install();
     let args = Args::parse();
     let plant = match &args.plant {

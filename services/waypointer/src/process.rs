@@ -34,6 +34,7 @@ struct Args {
 /// arguments, until SIGINT/SIGTERM.
 pub fn main() -> anyhow::Result<()> {
     runtime::init_logging();
+    runtime::realtime::apply_from_env();
     runtime::shutdown::install();
     let args = Args::parse();
     anyhow::ensure!(args.rate_hz.is_finite() && args.rate_hz > 0.0, "--rate-hz must be above 0");
