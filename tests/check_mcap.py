@@ -5,12 +5,22 @@ and the rates given as TOPIC=HZ[:TOLERANCE] hold.
 
     python3 tests/check_mcap.py out.mcap /cf1/setpoint=200:2 /cf1/position-command=50:1 /cf1/pose=120:3
 
+A VEHICLE=HZ:TOLERANCE:MS expectation (no leading slash) checks the
+vehicle's controller from the recorded samples' own fields: its deadline steps
+(controller telemetry with trigger 0) at HZ, and for each pose the first
+setpoint computed from it (the setpoint's pose_timestamp_ns) published within
+MS of mocap receiving the pose's NatNet datagram (the pose's capture time plus
+its latency_s), at the 99th percentile:
+
+    python3 tests/check_mcap.py out.mcap /cf1/pose=120:3 cf1=200:2:1.0
+
 With --summary it checks the rates of `flightstack launch --json`'s summary instead:
 
-    python3 tests/check_mcap.py --summary summary.json cf1/setpoint=200:2
+    python3 tests/check_mcap.py --summary summary.json cf1/pose=120:3
 """
 
 import json
+import math
 import sys
 
 from mcap.reader import make_reader
@@ -41,18 +51,46 @@ def check_summary(path, expectations):
     return check({name: s["rate_hz"] for name, s in streams.items()}, expectations)
 
 
+def percentile(values, q):
+    """Nearest rank."""
+    ordered = sorted(values)
+    return ordered[max(0, math.ceil(q * len(ordered)) - 1)]
+
+
+def check_controller(vehicle, target, samples):
+    """The deadline steps' rate and the p99 of NatNet datagram to first setpoint."""
+    hz, tolerance, limit_ms = (float(v) for v in target.split(":"))
+    deadlines = [t["header"]["timestamp_ns"] for t in samples.get(f"/{vehicle}/controller-telemetry", []) if t["trigger"] == 0]
+    received = {p["header"]["timestamp_ns"]: p["header"]["timestamp_ns"] + p["latency_s"] * 1e9 for p in samples.get(f"/{vehicle}/pose", [])}
+    delays = {}
+    for sp in samples.get(f"/{vehicle}/setpoint", []):
+        pose = sp["pose_timestamp_ns"]
+        if pose in received and pose not in delays:
+            delays[pose] = (sp["header"]["timestamp_ns"] + sp["compute_ns"] - received[pose]) * 1e-6
+    rate = rate_of(deadlines)
+    p99 = percentile(list(delays.values()), 0.99) if delays else float("inf")
+    print(f"{vehicle}: deadline steps {rate:.2f} Hz; {len(delays)} poses, each to its first setpoint p99 {p99:.3f} ms")
+    failed = abs(rate - hz) > tolerance or p99 > limit_ms
+    if failed:
+        print(f"FAIL {vehicle}: expected deadlines at {hz} +- {tolerance} Hz and p99 <= {limit_ms} ms")
+    return failed
+
+
 def main(path, expectations):
-    stamps = {}
+    stamps, samples = {}, {}
     with open(path, "rb") as f:
         reader = make_reader(f)
         for schema, channel, message in reader.iter_messages():
             if schema is None or schema.encoding != "jsonschema":
                 raise SystemExit(f"{channel.topic}: no jsonschema schema")
-            json.loads(message.data)
+            samples.setdefault(channel.topic, []).append(json.loads(message.data))
             stamps.setdefault(channel.topic, []).append(message.publish_time)
     for topic, times in sorted(stamps.items()):
         print(f"{topic:<32} {len(times):>7} messages {rate_of(times):>8.2f} Hz")
-    return check({topic: rate_of(times) for topic, times in stamps.items()}, expectations)
+    rates = [e for e in expectations if e.startswith("/")]
+    controllers = [e.partition("=") for e in expectations if not e.startswith("/")]
+    failed = [check_controller(vehicle, target, samples) for vehicle, _, target in controllers]
+    return max([check({topic: rate_of(times) for topic, times in stamps.items()}, rates), *map(int, failed)])
 
 
 if __name__ == "__main__":

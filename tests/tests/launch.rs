@@ -9,7 +9,7 @@ mod common;
 use std::process::Stdio;
 use std::time::{Duration, Instant};
 
-use common::{mcap_rates, repo, scratch, Bus, Running};
+use common::{assert_setpoint_rate, mcap_rates, repo, scratch, Bus, Running, DEADLINE_HZ};
 
 /// Seconds the test flight lasts.
 const FLIGHT_S: u64 = 12;
@@ -61,7 +61,13 @@ fn launch_flies_records_and_tails_every_stream() {
 
     let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(&summary_file).unwrap()).unwrap();
     let rate = |stream: &str| summary["streams"][format!("cf1/{stream}")]["rate_hz"].as_f64().unwrap();
-    assert!((rate("setpoint") - 200.0).abs() <= 2.0, "setpoint {}", rate("setpoint"));
+    assert_setpoint_rate(rate("setpoint"), 2.0, "cf1/setpoint");
+    // The deadlines at 200 Hz, and each pose acted on within 1 ms (p99) of its NatNet datagram.
+    let timing = &summary["vehicles"]["cf1"]["timing"];
+    let period_ms = timing["deadline_period"]["median_ms"].as_f64().unwrap();
+    assert!((period_ms - 5.0).abs() < 0.05, "deadline period {period_ms} ms: {timing:#}");
+    let to_setpoint_ms = timing["pose_to_setpoint"]["p99_ms"].as_f64().unwrap();
+    assert!(to_setpoint_ms <= 1.0, "pose to setpoint p99 {to_setpoint_ms} ms: {timing:#}");
     assert!((rate("position-command") - 50.0).abs() <= 1.0, "position-command {}", rate("position-command"));
     assert!((rate("pose") - 120.0).abs() <= 3.0, "pose {}", rate("pose"));
     assert!(summary["processes"].as_array().unwrap().iter().all(|p| p["ok"] == true), "{summary:#}");
@@ -78,13 +84,14 @@ fn launch_flies_records_and_tails_every_stream() {
     assert!((flown - lockstep).abs() <= 0.2 * lockstep, "rise time {flown} s against lockstep {lockstep} s");
 
     let rates = mcap_rates(&record, false);
-    for (topic, hz, tolerance) in
-        [("/cf1/setpoint", 200.0, 2.0), ("/cf1/position-command", 50.0, 1.0), ("/cf1/pose", 120.0, 3.0)]
-    {
+    for (topic, hz, tolerance) in [("/cf1/position-command", 50.0, 1.0), ("/cf1/pose", 120.0, 3.0)] {
         let (count, rate) = rates[topic];
         assert!((rate - hz).abs() <= tolerance, "{topic}: {rate} Hz");
         assert!(count as f64 > hz * (FLIGHT_S as f64 - 3.0), "{topic}: {count} messages");
     }
+    let (count, rate) = rates["/cf1/setpoint"];
+    assert_setpoint_rate(rate, 2.0, "/cf1/setpoint recorded");
+    assert!(count as f64 > DEADLINE_HZ * (FLIGHT_S as f64 - 3.0), "/cf1/setpoint: {count} messages");
     assert_eq!(rates["/cf1/pose/foxglove"].0, rates["/cf1/pose"].0);
     assert!(rates.contains_key("/cf1/controller-telemetry") && rates.contains_key("/cf1/vehicle-telemetry"));
 

@@ -13,7 +13,7 @@ use std::process::{ExitStatus, Stdio};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use common::{mcap_rates, scratch, short_mission_profile, Bus, Running};
+use common::{assert_setpoint_rate, mcap_rates, scratch, short_mission_profile, Bus, Running, DEADLINE_HZ};
 
 /// The flights share two cores: one at a time.
 static ONE_FLIGHT_AT_A_TIME: Mutex<()> = Mutex::new(());
@@ -113,7 +113,7 @@ fn process<'a>(summary: &'a serde_json::Value, name: &str) -> &'a serde_json::Va
     summary["processes"].as_array().unwrap().iter().find(|p| p["name"] == name).unwrap_or_else(|| panic!("{name}"))
 }
 
-/// The flight ran to its duration with the setpoints at 200 Hz throughout, and only the recorder failed.
+/// The flight ran to its duration with the setpoints at their rate throughout, and only the recorder failed.
 fn assert_flight_went_on(summary: &serde_json::Value, duration_s: f64) {
     assert!(summary["stopped_by"].is_null(), "{summary:#}");
     assert!(summary["duration_s"].as_f64().unwrap() >= duration_s - 0.1, "{summary:#}");
@@ -130,8 +130,9 @@ fn assert_flight_went_on(summary: &serde_json::Value, duration_s: f64) {
         gap * 1e3
     );
     // A loaded two-core machine stalls the controller up to about 0.1 s now and then.
-    assert!((rate - 200.0).abs() <= 2.0 && gap < 0.25, "setpoints {rate} Hz, gap {gap} s");
-    assert!(count >= 200.0 * (flowing_s - 0.5), "{count} setpoints in {flowing_s} s");
+    assert_setpoint_rate(rate, 2.0, "cf1/setpoint");
+    assert!(gap < 0.25, "setpoints {rate} Hz, gap {gap} s");
+    assert!(count >= DEADLINE_HZ * (flowing_s - 0.5), "{count} setpoints in {flowing_s} s");
     let pose = summary["streams"]["cf1/pose"]["rate_hz"].as_f64().unwrap();
     assert!((pose - 120.0).abs() <= 3.0, "pose {pose} Hz");
 }
@@ -168,7 +169,7 @@ fn a_killed_recorder_is_reported_and_the_flight_goes_on() {
     let (count, rate) = rates["/cf1/setpoint"];
     println!("recording up to the kill: {count} setpoints at {rate:.2} Hz");
     // The recorder may miss a sample of a loaded machine's late tick: the summary has the true rate.
-    assert!((rate - 200.0).abs() <= 5.0, "{rate} Hz");
+    assert_setpoint_rate(rate, 5.0, "/cf1/setpoint recorded");
     assert!(count >= 200 * 2, "only {count} setpoints survived");
 }
 
@@ -196,7 +197,7 @@ fn a_recorder_out_of_file_space_fails_cleanly_and_the_flight_goes_on() {
     let rates = mcap_rates(&record, true);
     let (count, rate) = rates["/cf1/setpoint"];
     println!("recording up to the failure: {count} setpoints at {rate:.2} Hz");
-    assert!((rate - 200.0).abs() <= 5.0, "{rate} Hz");
+    assert_setpoint_rate(rate, 5.0, "/cf1/setpoint recorded");
     assert!(count >= 200, "only {count} setpoints survived");
 }
 
@@ -264,6 +265,6 @@ fn a_launch_killed_with_sigkill_relaunches_on_the_same_bus() {
     assert!(status.success(), "{log}");
     let setpoints = &summary["streams"]["cf1/setpoint"];
     let rate = setpoints["rate_hz"].as_f64().unwrap();
-    assert!((rate - 200.0).abs() <= 2.0, "setpoints {rate} Hz: {setpoints}\n{log}");
+    assert_setpoint_rate(rate, 2.0, &format!("cf1/setpoint ({setpoints})\n{log}"));
     assert!(relaunch < clean_start + Duration::from_secs(2), "relaunch {relaunch:?}, clean {clean_start:?}");
 }

@@ -14,7 +14,7 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use common::{repo, scratch, Bus, Running};
+use common::{assert_setpoint_rate, repo, scratch, Bus, Running};
 use ipc_types::{monotonic_now_ns, node_with_prefix, open_subscriber, AttitudeSetpoint, SimTruth, VehicleTelemetry};
 use radio::convert::{rpyt_from_setpoint, LegacyPacket};
 use sim_crazyflie::sim_link::{Uplink, UplinkRecord};
@@ -500,7 +500,7 @@ fn an_emergency_stop_event_reaches_the_link_within_10_ms() {
     let after: Vec<_> = uplink.iter().filter(|r| r.arrived_ns > stop.arrived_ns).map(|r| r.packet).collect();
     assert!(!after.iter().any(|p| matches!(p, Uplink::Setpoint(_))), "no setpoint after the emergency stop: {after:?}");
 
-    // While it flew: setpoints at 200 Hz, external poses at the mocap rate, the unlock first.
+    // While it flew: setpoints at their rate, external poses at the mocap rate, the unlock first.
     let flown: Vec<_> = setpoints(&uplink).into_iter().filter(|(r, _)| r.arrived_ns < stop.arrived_ns).collect();
     assert_eq!(flown[0].1, LegacyPacket::from_rpyt(&radio::convert::Rpyt::UNLOCK), "the thrust unlock first");
     let setpoint_times: Vec<u64> = flown.iter().map(|(r, _)| r.handed_ns).skip(100).collect();
@@ -512,7 +512,7 @@ fn an_emergency_stop_event_reaches_the_link_within_10_ms() {
         .collect();
     let (setpoint_hz, pose_hz) = (rate_hz(&setpoint_times), rate_hz(&pose_times));
     eprintln!("setpoints {setpoint_hz:.2} Hz, external poses {pose_hz:.2} Hz");
-    assert!((setpoint_hz - 200.0).abs() <= 5.0, "setpoints at {setpoint_hz:.2} Hz");
+    assert_setpoint_rate(setpoint_hz, 5.0, "setpoints handed to the link");
     assert!((pose_hz - 120.0).abs() <= 5.0, "external poses at {pose_hz:.2} Hz");
 }
 
@@ -533,7 +533,7 @@ fn the_radio_flies_over_the_cflib_udp_protocol_as_to_a_firmware_sitl() {
     let times: Vec<u64> = ages.iter().map(|&(at, _)| at).skip(100).collect();
     let rate = rate_hz(&times);
     eprintln!("over UDP: {} setpoints at {rate:.2} Hz, the oldest {:.1} ms old", ages.len(), oldest as f64 / 1e6);
-    assert!((rate - 200.0).abs() <= 5.0, "setpoints at {rate:.2} Hz over UDP");
+    assert_setpoint_rate(rate, 5.0, "setpoints over UDP");
     let tail: Vec<_> = uplink.iter().rev().take(2).map(|r| r.packet).collect();
     assert_eq!(tail, [Uplink::NotifySetpointStop(0), Uplink::Stop], "stop packets on shutdown");
 }

@@ -17,6 +17,10 @@ const UNUSED_AFTER_NS: u64 = 1_000_000_000;
 pub struct Percentiles {
     /// How many values.
     pub count: usize,
+    /// Smallest, ms.
+    pub min_ms: f64,
+    /// 0.1th percentile, ms.
+    pub p001_ms: f64,
     /// Median, ms.
     pub median_ms: f64,
     /// 99th percentile, ms.
@@ -32,11 +36,13 @@ impl Percentiles {
     pub fn of_ns(values_ns: &[u64]) -> Self {
         let mut sorted = values_ns.to_vec();
         sorted.sort_unstable();
-        let Some(&max) = sorted.last() else { return Self::default() };
+        let (Some(&min), Some(&max)) = (sorted.first(), sorted.last()) else { return Self::default() };
         let rank = |q: f64| sorted[((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len()) - 1];
         let ms = |ns: u64| ns as f64 * 1e-6;
         Self {
             count: sorted.len(),
+            min_ms: ms(min),
+            p001_ms: ms(rank(0.001)),
             median_ms: ms(rank(0.5)),
             p99_ms: ms(rank(0.99)),
             p999_ms: ms(rank(0.999)),
@@ -215,6 +221,7 @@ mod tests {
         let values: Vec<u64> = (1..=1000).map(|k| k * MS).collect();
         let p = Percentiles::of_ns(&values);
         assert_eq!((p.count, p.median_ms, p.p99_ms, p.p999_ms, p.max_ms), (1000, 500.0, 990.0, 999.0, 1000.0));
+        assert_eq!((p.min_ms, p.p001_ms), (1.0, 1.0));
         assert_eq!(Percentiles::of_ns(&[]), Percentiles::default());
     }
 }

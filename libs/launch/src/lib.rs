@@ -47,6 +47,8 @@ pub struct LaunchOptions {
     pub record: Option<PathBuf>,
     /// Write the summary as JSON here.
     pub json: Option<PathBuf>,
+    /// Print no summary (the caller reports); progress and failures still go to stderr.
+    pub quiet: bool,
 }
 
 /// Launches `options.profile`; returns the summary it printed (and wrote).
@@ -161,7 +163,9 @@ pub fn run(options: &LaunchOptions) -> anyhow::Result<Summary> {
         processes,
         stopped_by,
     };
-    summary::print(&summary);
+    if !options.quiet {
+        summary::print(&summary);
+    }
     if let Some(file) = &options.json {
         std::fs::write(file, serde_json::to_string_pretty(&summary)?)
             .with_context(|| format!("write {}", file.display()))?;

@@ -27,6 +27,22 @@ pub fn binaries() -> &'static Path {
     })
 }
 
+/// The controller's deadline rate, Hz.
+pub const DEADLINE_HZ: f64 = 200.0;
+/// The simulated Motive's frame rate, Hz.
+pub const POSE_HZ: f64 = 120.0;
+
+/// Asserts that `rate_hz` is a setpoint rate of the controller: a setpoint on
+/// every deadline and on every fresh pose between two (a pose that arrives
+/// on a deadline serves it), so at least the deadlines' rate and at most
+/// both together, `tolerance_hz` either way; `what` names the stream.
+pub fn assert_setpoint_rate(rate_hz: f64, tolerance_hz: f64, what: &str) {
+    assert!(
+        (DEADLINE_HZ - tolerance_hz..=DEADLINE_HZ + POSE_HZ + tolerance_hz).contains(&rate_hz),
+        "{what} at {rate_hz:.2} Hz: expected the {DEADLINE_HZ} Hz deadlines plus up to {POSE_HZ} Hz of fresh poses"
+    );
+}
+
 /// The repository root.
 pub fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")

@@ -45,7 +45,14 @@ pub fn run(args: LaunchArgs) -> anyhow::Result<()> {
         (None, None) => unreachable!("the defaults are written without a profile"),
     };
     let shown_as = defaults.as_ref().map(|_| format!("{DEFAULT_PROFILE} (built in)"));
-    let options = LaunchOptions { profile, shown_as, duration_s: args.duration, record: args.record, json: args.json };
+    let options = LaunchOptions {
+        profile,
+        shown_as,
+        duration_s: args.duration,
+        record: args.record,
+        json: args.json,
+        quiet: false,
+    };
     anyhow::ensure!(launch::run(&options)?.all_ok(), "a process failed (see the summary)");
     Ok(())
 }

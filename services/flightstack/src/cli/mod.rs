@@ -1,5 +1,6 @@
 //! Command-line parsing and dispatch.
 
+mod bench_cmd;
 mod event_cmd;
 mod experiment_cmd;
 mod gains_cmd;
@@ -45,6 +46,11 @@ enum Command {
         #[command(subcommand)]
         command: model_cmd::ModelCommand,
     },
+    /// Measure the stack on this machine in one run: the bus hop against UDP,
+    /// NatNet datagram to setpoint, the controller's period idle and loaded
+    /// with and without SCHED_FIFO, memory and CPU per process, 1 to 8
+    /// vehicles; each against its target (--short: about a minute).
+    Bench(bench_cmd::BenchArgs),
     /// The plant simulator in lockstep (no processes, faster than real time).
     Sim {
         #[command(subcommand)]
@@ -63,5 +69,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Sim { command } => sim_cmd::run(command),
         Command::Experiment(args) => experiment_cmd::run(args),
         Command::Model { command } => model_cmd::run(command),
+        Command::Bench(args) => bench_cmd::run(args),
     }
 }
