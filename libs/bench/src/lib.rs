@@ -26,7 +26,7 @@ pub use report::print;
 /// How long the benchmark runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Length {
-    /// Every figure with few samples, about a minute (CI).
+    /// Every figure with few samples, well under a minute (CI).
     Short,
     /// The full run, about four minutes: a 60 s flight, 20 s for the others.
     Full,
@@ -88,7 +88,7 @@ pub fn run(
     mut progress: impl FnMut(&str),
 ) -> anyhow::Result<Report> {
     let (hops_each, long_s, short_s) = match length {
-        Length::Short => (1_000, 10.0, 6.0),
+        Length::Short => (1_000, 6.0, 4.0),
         Length::Full => (5_000, 60.0, 20.0),
     };
     let prefix = |what: &str| format!("fsbench_{}_{what}_", std::process::id());
