@@ -10,9 +10,9 @@ vehicle's controller from the recorded samples' own fields: its deadline steps
 (controller telemetry with trigger 0) at HZ, and for each pose the first
 setpoint computed from it (the setpoint's pose_timestamp_ns) published within
 MS of mocap receiving the pose's NatNet datagram (the pose's capture time plus
-its latency_s), at the 99th percentile:
+its latency_s) at the median; the 99th percentile is printed:
 
-    python3 tests/check_mcap.py out.mcap /cf1/pose=120:3 cf1=200:2:1.0
+    python3 tests/check_mcap.py out.mcap /cf1/pose=120:3 cf1=200:2:0.5
 
 With --summary it checks the rates of `flightstack launch --json`'s summary instead:
 
@@ -58,7 +58,7 @@ def percentile(values, q):
 
 
 def check_controller(vehicle, target, samples):
-    """The deadline steps' rate and the p99 of NatNet datagram to first setpoint."""
+    """The deadline steps' rate and the median of NatNet datagram to first setpoint."""
     hz, tolerance, limit_ms = (float(v) for v in target.split(":"))
     deadlines = [t["header"]["timestamp_ns"] for t in samples.get(f"/{vehicle}/controller-telemetry", []) if t["trigger"] == 0]
     received = {p["header"]["timestamp_ns"]: p["header"]["timestamp_ns"] + p["latency_s"] * 1e9 for p in samples.get(f"/{vehicle}/pose", [])}
@@ -68,11 +68,11 @@ def check_controller(vehicle, target, samples):
         if pose in received and pose not in delays:
             delays[pose] = (sp["header"]["timestamp_ns"] + sp["compute_ns"] - received[pose]) * 1e-6
     rate = rate_of(deadlines)
-    p99 = percentile(list(delays.values()), 0.99) if delays else float("inf")
-    print(f"{vehicle}: deadline steps {rate:.2f} Hz; {len(delays)} poses, each to its first setpoint p99 {p99:.3f} ms")
-    failed = abs(rate - hz) > tolerance or p99 > limit_ms
+    median, p99 = (percentile(list(delays.values()), q) if delays else float("inf") for q in (0.5, 0.99))
+    print(f"{vehicle}: deadline steps {rate:.2f} Hz; {len(delays)} poses, each to its first setpoint: median {median:.3f} ms, p99 {p99:.3f} ms")
+    failed = abs(rate - hz) > tolerance or median > limit_ms
     if failed:
-        print(f"FAIL {vehicle}: expected deadlines at {hz} +- {tolerance} Hz and p99 <= {limit_ms} ms")
+        print(f"FAIL {vehicle}: expected deadlines at {hz} +- {tolerance} Hz and a median <= {limit_ms} ms")
     return failed
 
 

@@ -14,7 +14,7 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use common::{assert_setpoint_rate, repo, scratch, Bus, Running};
+use common::{assert_setpoint_rate, repo, scratch, Bus, Running, DEADLINE_HZ, POSE_HZ};
 use ipc_types::{monotonic_now_ns, node_with_prefix, open_subscriber, AttitudeSetpoint, SimTruth, VehicleTelemetry};
 use radio::convert::{rpyt_from_setpoint, LegacyPacket};
 use sim_crazyflie::sim_link::{Uplink, UplinkRecord};
@@ -346,14 +346,15 @@ fn a_short_link_drop_queues_only_the_first_50_ms_and_keeps_the_connection() {
     assert_eq!(yaw_mode_writes, 1, "no reconnect");
     // What the radio handed over before it saw the stall waited in the
     // link's queue and arrived late: all of it from the first 50 ms (plus a
-    // poll) of the outage, then nothing until the log blocks came back.
+    // watchdog period) of the outage, then nothing until the log blocks
+    // came back; at most 60 ms of setpoints (deadlines and fresh poses).
     let late = arrived_late(&uplink);
     eprintln!("{} setpoints queued into the outage", late.len());
     assert!(!late.is_empty(), "the simulated link holds packets while down");
     let handed: Vec<u64> = late.iter().map(|(r, _)| r.handed_ns).collect();
     let window_ms = (handed[handed.len() - 1] - handed[0]) as f64 / 1e6;
     assert!(
-        window_ms <= 60.0 && late.len() <= 12,
+        window_ms <= 60.0 && late.len() as f64 <= 0.060 * (DEADLINE_HZ + POSE_HZ),
         "{} setpoints over {window_ms:.1} ms went into the queue",
         late.len()
     );
