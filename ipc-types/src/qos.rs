@@ -25,8 +25,10 @@ pub(crate) struct Qos {
 }
 
 /// State streams: only the newest value matters; a short queue lets a
-/// recorder that wakes on every notification see every sample.
-const STATE: Qos = Qos { history: 1, buffer: 4, overwrite_oldest: true, max_publishers: 2, max_subscribers: 16 };
+/// reader that polls every 2 ms (the recorder, `launch`, `tail`) see every
+/// sample of the fastest stream (setpoints, about 320 a second and in
+/// pairs a few microseconds apart) even when it runs 20 ms late.
+const STATE: Qos = Qos { history: 1, buffer: 8, overwrite_oldest: true, max_publishers: 2, max_subscribers: 16 };
 
 impl Stream {
     /// The settings this stream's services and ports are opened with.

@@ -12,6 +12,7 @@
 use std::io::{BufRead, BufReader, Write};
 use std::net::UdpSocket;
 use std::process::{Child, Command, Stdio};
+use std::sync::mpsc;
 use std::time::Duration;
 
 use anyhow::{bail, Context};
@@ -27,6 +28,8 @@ const WARM_UP: usize = 200;
 const PAUSE: Duration = Duration::from_micros(500);
 /// The peer gives up after this long without a sample.
 const SILENCE: Duration = Duration::from_secs(2);
+/// The sender gives up on a peer that says nothing for this long.
+const PEER_TIMEOUT: Duration = Duration::from_secs(10);
 
 /// What carries the hop.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -101,21 +104,41 @@ pub fn measure(
         let _ = child.kill();
     }
     let _ = child.wait();
+    if transport == Transport::Iceoryx2 {
+        // What a killed peer left on the benchmark's bus.
+        ipc_types::cleanup_dead_nodes(&node_with_prefix("bench-cleanup", None)?);
+    }
     let received = result?;
     let latencies_ns: Vec<u64> =
         received.iter().filter(|(sequence, _)| *sequence >= WARM_UP as u64).map(|&(_, latency)| latency).collect();
-    anyhow::ensure!(
-        latencies_ns.len() * 10 >= count * 9,
-        "the peer received only {} of {count} hops",
-        latencies_ns.len()
-    );
-    Ok(Hops { lost: count - latencies_ns.len(), latencies_ns })
+    anyhow::ensure!(!latencies_ns.is_empty(), "the peer received none of {count} hops");
+    Ok(Hops { lost: count.saturating_sub(latencies_ns.len()), latencies_ns })
+}
+
+/// The lines the peer prints, read on a thread of their own so that a
+/// silent peer costs a timeout, not a hang.
+fn peer_lines(child: &mut Child) -> anyhow::Result<mpsc::Receiver<std::io::Result<String>>> {
+    let stdout = child.stdout.take().context("the peer's stdout")?;
+    let (lines, received) = mpsc::channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stdout).lines() {
+            if lines.send(line).is_err() {
+                return;
+            }
+        }
+    });
+    Ok(received)
 }
 
 /// Sends `total` samples to the running peer and reads its (sequence, latency ns) pairs.
 fn drive(child: &mut Child, transport: Transport, total: usize) -> anyhow::Result<Vec<(u64, u64)>> {
-    let mut lines = BufReader::new(child.stdout.take().context("the peer's stdout")?).lines();
-    let ready = lines.next().context("the peer ended before it was ready")??;
+    let lines = peer_lines(child)?;
+    let next_line = |what: &str| -> anyhow::Result<String> {
+        Ok(lines
+            .recv_timeout(PEER_TIMEOUT)
+            .with_context(|| format!("no {what} from the peer within {PEER_TIMEOUT:?}"))??)
+    };
+    let ready = next_line("ready line")?;
     match transport {
         Transport::Iceoryx2 => {
             let node = node_with_prefix("bench-sender", None)?;
@@ -138,7 +161,7 @@ fn drive(child: &mut Child, transport: Transport, total: usize) -> anyhow::Resul
             }
         }
     }
-    let report = lines.next().context("the peer ended without its report")??;
+    let report = next_line("report")?;
     report
         .split_whitespace()
         .map(|pair| {

@@ -95,13 +95,14 @@ pub fn main() -> anyhow::Result<()> {
     let mut law = SupervisedController::new(config.clone(), choice, &vehicle_params, ground_z, args.geofence);
     tracing::info!(controller = choice.name(), rate_hz = config.rate_hz, geofence = ?args.geofence, "controlling");
 
-    let mut timer = DeadlineTimer::at_rate_hz(config.rate_hz);
     // With poses as a trigger the loop also wakes on the pose stream's event.
     let pose_listener = match config.compute_on {
         ComputeOn::PoseAndDeadline => Some(open_listener::<Pose>(&node, vehicle)?),
         ComputeOn::Deadline => None,
     };
     let wake_on: Vec<&BusListener> = pose_listener.iter().collect();
+    // Its first deadline is now: the bus is open, the loop starts at once.
+    let mut timer = DeadlineTimer::at_rate_hz(config.rate_hz);
     let mut command: Option<PositionCommand> = None;
     let mut newest_vehicle: Option<VehicleTelemetry> = None;
     let mut heard: [Option<u64>; FLIGHT_CRITICAL.len()] = [None; FLIGHT_CRITICAL.len()];

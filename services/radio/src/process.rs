@@ -183,6 +183,24 @@ fn forward_wakes(vehicle: &str, wakes: &tokio::sync::mpsc::Sender<runtime::Wake>
     })
 }
 
+/// The fallback of [`forward_wakes`]: a wake-up on every watchdog deadline,
+/// as if samples had come, until the receiver is gone.
+fn poll_on_deadlines(wakes: &tokio::sync::mpsc::Sender<runtime::Wake>) {
+    let mut timer = runtime::DeadlineTimer::at_rate_hz(WATCHDOG_RATE_HZ);
+    loop {
+        let tick = timer.wait();
+        let wake = runtime::Wake {
+            samples: true,
+            deadline: Some(tick),
+            missed_deadlines: timer.missed_count(),
+            woke_ns: monotonic_now_ns(),
+        };
+        if let Err(TrySendError::Closed(_)) = wakes.try_send(wake) {
+            return;
+        }
+    }
+}
+
 async fn run(args: &LinkArgs, link: &Link) -> anyhow::Result<()> {
     let timeout = Duration::from_secs_f64(args.connect_timeout_s);
     // tokio's timers are millisecond-grained and iceoryx2's listeners block:
@@ -254,8 +272,19 @@ async fn run(args: &LinkArgs, link: &Link) -> anyhow::Result<()> {
         if let Some(tick_tx) = tick_tx.take() {
             let vehicle = args.vehicle.name.clone();
             std::thread::spawn(move || {
-                if let Err(e) = forward_wakes(&vehicle, &tick_tx) {
-                    tracing::error!("{e:#}");
+                // The watchdog must never stop: if waiting on the bus fails
+                // (or panics), poll it on the watchdog's deadlines instead.
+                let waited =
+                    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| forward_wakes(&vehicle, &tick_tx)));
+                if !matches!(waited, Ok(Ok(()))) {
+                    tracing::error!(
+                        "waiting for the bus's events failed ({}); polling the bus at {WATCHDOG_RATE_HZ} Hz instead",
+                        match &waited {
+                            Ok(Err(e)) => format!("{e:#}"),
+                            _ => "the thread panicked".to_owned(),
+                        }
+                    );
+                    poll_on_deadlines(&tick_tx);
                 }
             });
         }

@@ -14,8 +14,8 @@ use clap::Parser;
 use ipc_types::{monotonic_now_ns, node_with_prefix, ProcessState, Stream};
 use runtime::{DeadlineTimer, HeartbeatSender};
 
-/// How often the subscribers are drained, Hz: well inside the 4-sample
-/// queues of the fastest (200 Hz) stream.
+/// How often the subscribers are drained, Hz: well inside the 8-sample
+/// queues of the fastest stream (setpoints, about 320 Hz).
 const POLL_HZ: f64 = 500.0;
 
 /// Command line of the `recorder` process.
