@@ -57,8 +57,9 @@ pub struct ControlTiming {
     /// NatNet datagram received (by mocap) to the first setpoint computed
     /// from its pose published, one value per pose used.
     pub pose_to_setpoint: Percentiles,
-    /// Poses no setpoint was computed from (refused by the pose gate, or
-    /// overtaken by a newer one before a step).
+    /// Poses no setpoint was computed from: on the ground (the controller
+    /// holds the motors off without a pose), refused by the pose gate, or
+    /// overtaken by a newer one before a step.
     pub poses_unused: u64,
     /// Time between consecutive deadline steps.
     pub deadline_period: Percentiles,

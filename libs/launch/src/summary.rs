@@ -249,7 +249,7 @@ fn print_timing(timing: &ControlTiming) {
     row("deadline period", &timing.deadline_period, 1.0, "ms");
     row("compute", &timing.compute, 1e3, "us");
     println!(
-        "steps: {} on deadlines, {} on fresh poses; {} poses unused",
+        "steps: {} on deadlines, {} on fresh poses; {} poses used by no setpoint (on the ground, refused or overtaken)",
         timing.deadline_steps, timing.pose_steps, timing.poses_unused
     );
 }
