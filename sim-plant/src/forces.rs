@@ -88,6 +88,21 @@ impl ForceModel {
         self.effects.iter().find_map(|e| if let Effect::MotorLag(m) = e { Some(m) } else { None })
     }
 
+    /// The downwash a neighbour above causes, when the model has it.
+    pub fn downwash(&self) -> Option<&crate::effects::Downwash> {
+        self.effects.iter().find_map(|e| if let Effect::Downwash(d) = e { Some(d) } else { None })
+    }
+
+    /// The area the four rotor discs sweep, m².
+    pub fn rotor_disc_area_m2(&self) -> f64 {
+        4.0 * std::f64::consts::PI * self.vehicle.geometry.rotor_radius_m.powi(2)
+    }
+
+    /// The collective thrust of the rotors, N, with every thrust-changing effect applied.
+    pub fn collective_thrust_n(&self, state: &FlightState, motors: &MotorInputs) -> f64 {
+        self.rotor_thrusts_n(state, motors).iter().sum()
+    }
+
     /// The battery, when the model has battery sag.
     pub fn battery(&self) -> Option<&BatterySag> {
         self.effects.iter().find_map(|e| if let Effect::BatterySag(b) = e { Some(b) } else { None })
@@ -131,7 +146,8 @@ impl ForceModel {
     }
 
     /// The wrench on the vehicle in `state` with `motors` from the vehicle and
-    /// its time-independent effects, every effect but a push: what the model
+    /// its time-independent effects, every effect but a push and a neighbour's
+    /// downwash (which need the time and a neighbour): what the model
     /// lab fits against and the hover linearization differentiates.
     pub fn wrench(&self, state: &FlightState, motors: &MotorInputs) -> Wrench {
         let thrusts = self.rotor_thrusts_n(state, motors);

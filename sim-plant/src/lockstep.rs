@@ -86,6 +86,12 @@ impl Simulation {
         self.command = command;
     }
 
+    /// Sets the force other vehicles exert on this one (a neighbour's
+    /// downwash), N, world ENU, held until set again.
+    pub fn set_interaction_force(&mut self, force_world: nalgebra::Vector3<f64>) {
+        self.plant.set_interaction_force(force_world);
+    }
+
     /// Advances one physics step; returns the motion-capture frame delivered
     /// during it, if any. The firmware runs on every
     /// `physics_rate / 500`-th step, before the physics, with zero-order hold.

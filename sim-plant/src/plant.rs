@@ -40,6 +40,7 @@ pub struct Plant {
     model: ForceModel,
     state: PlantState,
     touchdown: Touchdown,
+    interaction_force_world: Vector3<f64>,
 }
 
 impl Plant {
@@ -54,14 +55,14 @@ impl Plant {
             contact: ContactState::Resting,
             time_s: 0.0,
         };
-        Self { model, state, touchdown }
+        Self { model, state, touchdown, interaction_force_world: Vector3::zeros() }
     }
 
     /// A plant in free flight in `flight`, motors at `motor_pwm`.
     pub fn airborne(model: ForceModel, flight: FlightState, motor_pwm: [f64; 4]) -> Self {
         let touchdown = Touchdown::new(&model);
         let state = PlantState { flight, motor_pwm, charge_drawn_c: 0.0, contact: ContactState::Airborne, time_s: 0.0 };
-        Self { model, state, touchdown }
+        Self { model, state, touchdown, interaction_force_world: Vector3::zeros() }
     }
 
     /// The current state.
@@ -80,6 +81,21 @@ impl Plant {
             Some(b) => b.voltage_v(self.state.charge_drawn_c, b.current_a(&self.state.motor_pwm)),
             None => NOMINAL_BATTERY_VOLTAGE_V,
         }
+    }
+
+    /// Sets the force other vehicles exert on this one (a neighbour's
+    /// downwash), N, world ENU, held over the steps until set again.
+    pub fn set_interaction_force(&mut self, force_world: Vector3<f64>) {
+        self.interaction_force_world = force_world;
+    }
+
+    /// The collective rotor thrust now, N.
+    pub fn collective_thrust_n(&self) -> f64 {
+        let motors = MotorInputs {
+            pwm: self.state.motor_pwm,
+            battery_voltage_v: self.model.battery().map(|_| self.battery_voltage_v()),
+        };
+        self.model.collective_thrust_n(&self.state.flight, &motors)
     }
 
     /// Advances by `dt_s` seconds with the motor commands `pwm_command` (counts,
@@ -120,7 +136,8 @@ impl Plant {
             }
             None => (None, 0.0),
         };
-        let wrench = self.model.wrench_at(s.time_s, &s.flight, &MotorInputs { pwm, battery_voltage_v: voltage });
+        let mut wrench = self.model.wrench_at(s.time_s, &s.flight, &MotorInputs { pwm, battery_voltage_v: voltage });
+        wrench.force_world += self.interaction_force_world;
         let body = match s.contact {
             // On the floor the contact force balances whatever does not lift
             // the vehicle off; the touchdown logic decides when it does.

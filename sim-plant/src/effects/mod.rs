@@ -6,6 +6,7 @@
 
 mod battery;
 mod ceiling;
+mod downwash;
 mod drag;
 mod ground;
 mod mass_offset;
@@ -19,6 +20,7 @@ use serde::Deserialize;
 
 pub use battery::BatterySag;
 pub use ceiling::CeilingEffect;
+pub use downwash::Downwash;
 pub use drag::Drag;
 pub use ground::GroundEffect;
 pub use mass_offset::MassOffset;
@@ -54,6 +56,10 @@ pub enum Effect {
     /// A constant outside force over a window of simulated time (a test
     /// disturbance; the model lab neither fits nor evaluates it).
     Push(Push),
+    /// A neighbour above blows its rotor wake down on the vehicle (an
+    /// interaction: evaluated with the neighbour's state, by the fleet
+    /// simulator and the model lab, never by a lone vehicle's model).
+    Downwash(Downwash),
 }
 
 impl Effect {
@@ -69,6 +75,7 @@ impl Effect {
             Self::ThrustMap(_) => "thrust-map",
             Self::ThrustCurve(_) => "thrust-curve",
             Self::Push(_) => "push",
+            Self::Downwash(_) => "downwash",
         }
     }
 
@@ -93,6 +100,7 @@ impl Effect {
             Self::ThrustMap(_) => "the real motors' thrust line differs from the vehicle file's k_f and offset",
             Self::ThrustCurve(_) => "a motor's thrust grows with the voltage it sees, PWM duty times battery voltage, and not along a line",
             Self::Push(_) => "an outside force (a hand, a gust, a tether) pushes the vehicle for a while",
+            Self::Downwash(_) => "a neighbour flying above blows its rotor wake down on the vehicle; the wake's pressure on the rotors pushes it down",
         }
     }
 
@@ -121,6 +129,7 @@ impl Effect {
             Self::ThrustMap(e) => e.checks(),
             Self::ThrustCurve(e) => e.checks(),
             Self::Push(e) => e.checks(),
+            Self::Downwash(e) => e.checks(),
         }
     }
 }
