@@ -13,7 +13,6 @@ use std::time::{Duration, Instant};
 
 use natnet::{ConnectionInfo, MessageHeader, ServerInfo, Version, NAT_CONNECT, NAT_KEEPALIVE};
 
-use crate::mocap_fault::MocapFault;
 use crate::natnet_encode::NatNetEncoder;
 use sim_plant::sensors::MocapSample;
 
@@ -106,17 +105,14 @@ pub struct MotiveStream {
 }
 
 impl MotiveStream {
-    /// Frames of rigid body `rigid_body_id` sent from `bind` to `target`
-    /// (a unicast address, or a multicast group and port), from a
-    /// simulation that started at `start_ns` (ns, CLOCK_MONOTONIC), with
-    /// `fault`; the command port at `command` when given.
+    /// The frames `encoder` builds, sent from `bind` to `target` (a unicast
+    /// address, or a multicast group and port); the command port at
+    /// `command` when given.
     pub fn open(
         bind: SocketAddr,
         target: SocketAddr,
         command: Option<SocketAddr>,
-        rigid_body_id: i32,
-        start_ns: u64,
-        fault: Option<MocapFault>,
+        encoder: NatNetEncoder,
     ) -> std::io::Result<Self> {
         let socket = UdpSocket::bind(bind)?;
         let multicast = match target.ip() {
@@ -124,16 +120,22 @@ impl MotiveStream {
             _ => None,
         };
         let command = command.map(|addr| CommandServer::bind(addr, target.port(), multicast)).transpose()?;
-        Ok(Self { socket, target, encoder: NatNetEncoder::new(rigid_body_id, start_ns, fault), command })
+        Ok(Self { socket, target, encoder, command })
     }
 
-    /// Answers the command port, then sends the frame of `sample` leaving
-    /// at `transmit_ns` (ns, CLOCK_MONOTONIC) if it goes out (no freeze, and
-    /// a connected client where one is needed); whether it was sent.
+    /// Answers the command port, then sends the frame of the one body's
+    /// `sample` leaving at `transmit_ns` (ns, CLOCK_MONOTONIC) if it goes out
+    /// (no freeze, and a connected client where one is needed); whether it was sent.
     pub fn send(&mut self, sample: &MocapSample, transmit_ns: u64) -> bool {
+        self.send_frame(&[Some(*sample)], transmit_ns)
+    }
+
+    /// [`Self::send`] of one frame holding the bodies' `samples` (in the
+    /// encoder's body order, `None` for a body not captured now).
+    pub fn send_frame(&mut self, samples: &[Option<MocapSample>], transmit_ns: u64) -> bool {
         let multicast = self.target.ip().is_multicast();
         let connected = self.command.as_mut().is_none_or(|c| c.poll(Instant::now()));
-        let Some(datagram) = self.encoder.datagram(sample, transmit_ns) else { return false };
+        let Some(datagram) = self.encoder.frame(samples, transmit_ns) else { return false };
         if !(connected || multicast) {
             return false;
         }

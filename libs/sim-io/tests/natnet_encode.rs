@@ -122,3 +122,25 @@ fn occluded_frames_reach_the_mocap_decoder_untracked() {
     assert!(!occluded.tracking_valid && (occluded.position_m[2] - 0.5).abs() < 1e-6, "{occluded:?}");
     assert!(decode(sample(0.02, true)).tracking_valid);
 }
+
+#[test]
+fn a_fleet_frame_holds_every_body_captured_together_and_a_frozen_one_drops_out() {
+    let freeze = MocapFault { kind: MocapFaultKind::Freeze, start_s: 1.0, duration_s: 1.0 };
+    let mut encoder = NatNetEncoder::with_bodies(&[(1, None), (2, Some(freeze)), (3, None)], 0);
+    let at = |x: f64, t: f64| MocapSample {
+        capture_time_s: t,
+        delivery_time_s: t + 0.005,
+        position: Vector3::new(x, 0.0, 0.5),
+        attitude: UnitQuaternion::identity(),
+        tracked: true,
+    };
+    let frame = decode(&encoder.frame(&[Some(at(0.1, 0.5)), Some(at(0.2, 0.5)), None], 505_000_000).unwrap());
+    let bodies: Vec<(i32, f64)> = frame.bodies.iter().map(|b| (b.id, b.position_m[0])).collect();
+    assert_eq!(bodies.iter().map(|b| b.0).collect::<Vec<_>>(), vec![1, 2], "body 3 was not captured in this frame");
+    assert!((bodies[1].1 - 0.2).abs() < 1e-6, "{bodies:?}");
+    let frozen =
+        decode(&encoder.frame(&[Some(at(0.1, 1.5)), Some(at(0.2, 1.5)), Some(at(0.3, 1.5))], 1_505_000_000).unwrap());
+    assert_eq!(frozen.bodies.iter().map(|b| b.id).collect::<Vec<_>>(), vec![1, 3], "body 2 is frozen");
+    assert_eq!(frozen.frame_number, 1);
+    assert!(encoder.frame(&[None, None, None], 1_600_000_000).is_none(), "nothing captured, nothing sent");
+}

@@ -8,6 +8,7 @@ use std::sync::Mutex;
 use anyhow::Context;
 use sim_io::mocap_fault::MocapFaultArgs;
 use sim_io::motive::MotiveStream;
+use sim_io::natnet_encode::NatNetEncoder;
 use sim_plant::plant_file::PlantConfig;
 
 use crazyflie_link::ConnectionTrait;
@@ -54,14 +55,8 @@ impl SimVehicleArgs {
         let natnet = match self.natnet_target {
             Some(target) => {
                 let bind = "127.0.0.1:0".parse().expect("a socket address");
-                let stream = MotiveStream::open(
-                    bind,
-                    target,
-                    self.natnet_command,
-                    rigid_body_id.max(1),
-                    ipc_types::monotonic_now_ns(),
-                    fault,
-                );
+                let encoder = NatNetEncoder::new(rigid_body_id.max(1), ipc_types::monotonic_now_ns(), fault);
+                let stream = MotiveStream::open(bind, target, self.natnet_command, encoder);
                 Some(stream.with_context(|| format!("NatNet sockets (command port {:?})", self.natnet_command))?)
             }
             None => None,

@@ -4,4 +4,5 @@
 
 #![warn(missing_docs)]
 
+pub mod member;
 pub mod process;

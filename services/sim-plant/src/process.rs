@@ -1,32 +1,33 @@
-//! `sim-plant`: the plant simulator as a real-time process. Physics at the
-//! plant file's rate (1 kHz) on an absolute-deadline loop, the firmware
-//! attitude law at 500 Hz inside it (both from `lockstep::Simulation`),
-//! attitude setpoints from `<vehicle>/setpoint`, `<vehicle>/vehicle-telemetry`
-//! out, motion capture served as NatNet frames over UDP, like Motive (with
-//! any `--mocap-fault` injected into them), and the true state on
-//! `<vehicle>/truth` (simulation only) for tests. When the setpoints stop
-//! for 100 ms in flight the vehicle lands itself, as the Crazyflie's
-//! high-level commander would (`onboard_land`; `--no-onboard-land` leaves it
-//! to the commander watchdog).
+//! `sim-plant`: the plant simulator as a real-time process, for one vehicle
+//! or a fleet in one airspace (`--fleet`). Physics at the plant file's rate
+//! (1 kHz) on an absolute-deadline loop, the firmware attitude law at 500 Hz
+//! inside it (both from `lockstep::Simulation`; a fleet's in one
+//! `sim_plant::fleet::Fleet`, with the downwash of each vehicle on those
+//! below it and collisions logged), attitude setpoints from
+//! `<vehicle>/setpoint`, `<vehicle>/vehicle-telemetry` out, motion capture
+//! served as NatNet frames over UDP, like Motive (every body captured in a
+//! step in one frame, with any `--mocap-fault` injected into them), and the
+//! true state on `<vehicle>/truth` (simulation only) for tests. When a
+//! vehicle's setpoints stop for 100 ms in flight it lands itself, as the
+//! Crazyflie's high-level commander would (`onboard_land`;
+//! `--no-onboard-land` leaves it to the commander watchdog).
 
 use std::net::SocketAddr;
 use std::path::PathBuf;
 
 use anyhow::Context;
-use attitude_lqr::AttitudeCommand;
 use clap::Parser;
-use ipc_types::{
-    monotonic_now_ns, node_with_prefix, open_publisher, open_subscriber, AttitudeSetpoint, ProcessState, SampleHeader,
-    SimTruth, VehicleTelemetry,
-};
+use ipc_types::{monotonic_now_ns, node_with_prefix, SampleHeader, VehicleTelemetry};
 use runtime::DeadlineTimer;
 use sim_io::mocap_fault::MocapFaultArgs;
 use sim_io::motive::MotiveStream;
+use sim_io::natnet_encode::NatNetEncoder;
 use sim_io::truth::{truth, DEFAULT_TRUTH_HZ};
-use sim_plant::commander_watchdog::CommanderWatchdog;
+use sim_plant::fleet::Fleet;
 use sim_plant::lockstep::{steps_per_sample, Simulation, Start};
-use sim_plant::onboard_land::{OnboardLand, ENGAGE_AFTER_NS};
 use sim_plant::plant_file::PlantConfig;
+
+use crate::member::{FleetMember, Member};
 
 /// Command line of the `sim-plant` process.
 #[derive(Debug, Parser)]
@@ -37,6 +38,17 @@ struct Args {
     /// Plant file; the embedded thesis plant without it.
     #[arg(long)]
     plant: Option<PathBuf>,
+    /// A fleet in one airspace instead of `--vehicle`, `--plant`,
+    /// `--rigid-body-id` and `--seed`: a JSON list of vehicles, each
+    /// `{"vehicle": "cf1", "plant": "plants/p.toml", "rigid_body_id": 1,
+    /// "start_m": [x, y], "seed": 1}` (`plant` may be left out: the embedded
+    /// thesis plant), resting on the floor at `start_m` (m, world ENU).
+    #[arg(long, value_name = "JSON", conflicts_with_all = ["plant", "rigid_body_id", "seed"])]
+    fleet: Option<String>,
+    /// Two vehicles of a fleet whose centres come closer than this collide
+    /// (logged as an error, with both names and the distance), m.
+    #[arg(long, default_value_t = 0.1)]
+    collision_distance_m: f64,
     /// Where the NatNet frames go (the mocap process's data port).
     #[arg(long, default_value = "127.0.0.1:1511")]
     natnet_target: SocketAddr,
@@ -69,19 +81,39 @@ struct Args {
     seed: u64,
 }
 
-fn telemetry(sim: &Simulation, sequence: u64) -> VehicleTelemetry {
-    let flight = &sim.plant().state().flight;
-    let [roll, pitch, yaw] = flight.euler().map(|a| a as f32);
-    VehicleTelemetry {
-        header: SampleHeader::now(sequence),
-        roll_rad: roll,
-        pitch_rad: pitch,
-        yaw_rad: yaw,
-        body_rates_radps: [flight.body_rates.x as f32, flight.body_rates.y as f32, flight.body_rates.z as f32],
-        battery_v: sim.plant().battery_voltage_v() as f32,
-        link_quality: 1.0,
-        link_latency_ms: 0.0,
-        motor_pwm: sim.motor_command(),
+/// The vehicle telemetry of `sim` now, numbered by its sender.
+fn telemetry(sim: &Simulation) -> impl FnOnce(u64) -> VehicleTelemetry + '_ {
+    move |sequence| {
+        let flight = &sim.plant().state().flight;
+        let [roll, pitch, yaw] = flight.euler().map(|a| a as f32);
+        VehicleTelemetry {
+            header: SampleHeader::now(sequence),
+            roll_rad: roll,
+            pitch_rad: pitch,
+            yaw_rad: yaw,
+            body_rates_radps: [flight.body_rates.x as f32, flight.body_rates.y as f32, flight.body_rates.z as f32],
+            battery_v: sim.plant().battery_voltage_v() as f32,
+            link_quality: 1.0,
+            link_latency_ms: 0.0,
+            motor_pwm: sim.motor_command(),
+        }
+    }
+}
+
+impl Args {
+    /// The vehicles to simulate: the `--fleet` list, or the one vehicle of
+    /// `--vehicle`, `--plant`, `--rigid-body-id` and `--seed` at the origin.
+    fn members(&self) -> anyhow::Result<Vec<FleetMember>> {
+        let Some(json) = &self.fleet else {
+            return Ok(vec![FleetMember {
+                vehicle: self.vehicle.name.clone(),
+                plant: self.plant.clone(),
+                rigid_body_id: self.rigid_body_id,
+                start_m: [0.0, 0.0],
+                seed: self.seed,
+            }]);
+        };
+        FleetMember::parse_list(json).context("--fleet")
     }
 }
 
@@ -92,95 +124,98 @@ pub fn main() -> anyhow::Result<()> {
     runtime::realtime::apply_from_env();
     runtime::shutdown::install();
     let args = Args::parse();
-    let plant = match &args.plant {
-        Some(file) => PlantConfig::load(file)?,
-        None => PlantConfig::thesis_default(),
-    };
-    let physics_hz = plant.physics_rate_hz;
+    let members = args.members()?;
+    let plants = members.iter().map(FleetMember::load_plant).collect::<anyhow::Result<Vec<PlantConfig>>>()?;
+    let physics_hz = plants[0].physics_rate_hz;
+    if let Some((member, _)) = members.iter().zip(&plants).find(|(_, p)| p.physics_rate_hz != physics_hz) {
+        anyhow::bail!(
+            "--fleet: {}'s plant steps at another physics rate than {}'s {physics_hz} Hz",
+            member.vehicle,
+            members[0].vehicle
+        );
+    }
     let telemetry_every =
         steps_per_sample("--telemetry-hz", args.telemetry_hz, physics_hz).map_err(anyhow::Error::msg)?;
     let truth_every = steps_per_sample("--truth-hz", args.truth_hz, physics_hz).map_err(anyhow::Error::msg)?;
     let mocap_fault = args.mocap_fault.fault().map_err(anyhow::Error::msg)?;
     let node = node_with_prefix("sim-plant", None)?;
-    let setpoints = open_subscriber::<AttitudeSetpoint>(&node, &args.vehicle.name)?;
-    let telemetry_out = open_publisher::<VehicleTelemetry>(&node, &args.vehicle.name)?;
-    let truth_out = open_publisher::<SimTruth>(&node, &args.vehicle.name)?;
-    let mut heartbeat = runtime::HeartbeatSender::open(&node, &args.vehicle.name, "sim-plant")?;
+    let mut vehicles = members
+        .iter()
+        .zip(&plants)
+        .map(|(m, plant)| Member::open(&node, &m.vehicle, plant))
+        .collect::<anyhow::Result<Vec<Member>>>()?;
     let start_ns = monotonic_now_ns();
-    let mut natnet = MotiveStream::open(
-        args.natnet_bind,
-        args.natnet_target,
-        args.natnet_command,
-        args.rigid_body_id,
-        start_ns,
-        mocap_fault,
-    )
-    .with_context(|| {
-        format!("NatNet sockets (frames from {}, command port {:?})", args.natnet_bind, args.natnet_command)
-    })?;
+    let bodies: Vec<(i32, _)> = members.iter().map(|m| (m.rigid_body_id, mocap_fault)).collect();
+    let encoder = NatNetEncoder::with_bodies(&bodies, start_ns);
+    let mut natnet = MotiveStream::open(args.natnet_bind, args.natnet_target, args.natnet_command, encoder)
+        .with_context(|| {
+            format!("NatNet sockets (frames from {}, command port {:?})", args.natnet_bind, args.natnet_command)
+        })?;
     tracing::info!(
         physics_hz,
-        mocap_hz = plant.mocap.rate_hz,
+        mocap_hz = plants[0].mocap.rate_hz,
+        vehicles = members.len(),
         natnet = %args.natnet_target,
         command = ?args.natnet_command,
         "simulating in real time"
     );
     if let Some(fault) = mocap_fault {
-        tracing::warn!(?fault, "fault injection: motion capture");
+        tracing::warn!(?fault, "fault injection: motion capture (every body)");
     }
 
-    let mut sim = Simulation::new(&plant, Start::OnFloor { x: 0.0, y: 0.0, yaw: 0.0 }, args.seed);
+    let sims = members
+        .iter()
+        .zip(&plants)
+        .map(|(m, plant)| Simulation::new(plant, Start::OnFloor { x: m.start_m[0], y: m.start_m[1], yaw: 0.0 }, m.seed))
+        .collect();
+    let mut fleet = Fleet::new(sims, args.collision_distance_m);
     let mut timer = DeadlineTimer::at_rate_hz(f64::from(physics_hz));
-    let (mut steps, mut frames, mut sent_telemetry, mut sent_truth) = (0u64, 0u64, 0u64, 0u64);
-    let mut command = AttitudeCommand { euler: [0.0; 3], thrust_pwm: 0.0 };
-    let mut last_setpoint_ns: Option<u64> = None;
-    let mut watchdog = CommanderWatchdog::default();
-    let mut lander = OnboardLand::new(plant.vehicle.hover_pwm(), plant.floor_z_m);
+    let (mut steps, mut frames, mut collisions) = (0u64, 0u64, 0u64);
     while !runtime::shutdown::requested() {
         let tick = timer.wait();
-        heartbeat.beat(ProcessState::Running);
         let now_ns = monotonic_now_ns();
-        if let Some(sp) = setpoints.latest()? {
-            command = AttitudeCommand { euler: [sp.roll_rad, sp.pitch_rad, sp.yaw_rad], thrust_pwm: sp.thrust_pwm };
-            last_setpoint_ns = Some(now_ns);
-            lander.disengage();
-        }
-        if let Some(since) = last_setpoint_ns {
-            let age_ns = now_ns - since;
-            let flying = command.thrust_pwm > 0.0;
-            if !args.no_onboard_land && flying && age_ns > ENGAGE_AFTER_NS && !lander.engaged() {
-                lander.engage(sim.time_s());
-                tracing::warn!(age_ms = age_ns / 1_000_000, "setpoints stopped in flight: landing onboard");
-            }
-            let flown = if lander.engaged() { lander.command(sim.time_s()) } else { watchdog.apply(command, age_ns) };
-            sim.set_command(flown);
+        for (vehicle, sim) in vehicles.iter_mut().zip(fleet.vehicles_mut()) {
+            vehicle.command(sim, now_ns, !args.no_onboard_land)?;
         }
         // Simulated time is the time since the start (tick n ends step n): the
         // steps of deadlines the loop missed are caught up here.
         while steps < tick.index {
-            let frame = sim.step();
-            if let Some(frame) = &frame {
-                lander.observe(frame);
+            let step = fleet.step();
+            for (vehicle, frame) in vehicles.iter_mut().zip(&step.frames) {
+                vehicle.observe(frame.as_ref());
             }
-            if frame.is_some_and(|frame| natnet.send(&frame, monotonic_now_ns())) {
+            if step.frames.iter().any(Option::is_some) && natnet.send_frame(&step.frames, monotonic_now_ns()) {
                 frames += 1;
             }
-            steps += 1;
-            if steps.is_multiple_of(telemetry_every) {
-                telemetry_out.publish(telemetry(&sim, sent_telemetry))?;
-                sent_telemetry += 1;
+            for collision in &step.collisions {
+                let (a, b) = collision.vehicles;
+                collisions += 1;
+                tracing::error!(
+                    a = %members[a].vehicle,
+                    b = %members[b].vehicle,
+                    distance_m = format!("{:.3}", collision.distance_m),
+                    simulated_s = format!("{:.2}", collision.time_s),
+                    "collision"
+                );
             }
-            if steps.is_multiple_of(truth_every) {
-                truth_out.publish(truth(&sim, SampleHeader::new(start_ns + sim.time_ns(), sent_truth)))?;
-                sent_truth += 1;
+            steps += 1;
+            for (vehicle, sim) in vehicles.iter_mut().zip(fleet.vehicles()) {
+                if steps.is_multiple_of(telemetry_every) {
+                    vehicle.publish_telemetry(telemetry(sim))?;
+                }
+                if steps.is_multiple_of(truth_every) {
+                    vehicle
+                        .publish_truth(|sequence| truth(sim, SampleHeader::new(start_ns + sim.time_ns(), sequence)))?;
+                }
             }
         }
     }
     tracing::info!(
-        simulated_s = format!("{:.2}", sim.time_s()),
+        simulated_s = format!("{:.2}", fleet.vehicles()[0].time_s()),
         late_ticks = timer.late_count(),
         missed_deadlines = timer.missed_count(),
         frames,
+        collisions,
         "stopped"
     );
     Ok(())
