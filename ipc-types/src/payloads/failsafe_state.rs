@@ -55,6 +55,9 @@ u8_enum! {
         OperatorLand = 11,
         /// The operator's emergency stop.
         OperatorEmergencyStop = 12,
+        /// A neighbour came closer than the fleet's minimum separation: hold
+        /// while it is below (then land once it is clear), else land.
+        SeparationBreach = 13,
     }
 }
 

@@ -18,10 +18,12 @@
 mod blind_descent;
 mod geofence;
 mod limits;
+mod separation;
 mod supervisor;
 
 pub use blind_descent::{BlindDescent, BlindDescentParams};
 pub use geofence::{FenceState, Geofence};
 pub use ipc_types::{FailsafeAction as Action, FailsafeReason as Reason};
 pub use limits::{FailsafeLimits, InvalidLimit};
+pub use separation::SeparationState;
 pub use supervisor::{Decision, Inputs, OperatorRequest, Supervisor};

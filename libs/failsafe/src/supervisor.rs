@@ -6,18 +6,22 @@
 //!
 //! | action | raised by | cleared by |
 //! |---|---|---|
-//! | hold | position command older than `command_hold_after_s` | a fresh command: back to the mission |
-//! | land | command older than `command_land_after_s`, a critical heartbeat silent, link lost, battery low, soft fence, operator land | never (the vehicle stays down) |
+//! | hold | position command older than `command_hold_after_s`; a neighbour below closer than the separation | a fresh command: back to the mission; the neighbour clear: land |
+//! | land | command older than `command_land_after_s`, a critical heartbeat silent, link lost, battery low, soft fence, a neighbour beside or above closer than the separation, operator land | never (the vehicle stays down) |
 //! | blind descent | no usable pose for `pose_timeout_s` | usable poses for `pose_recovery_s`: land |
 //! | motors off | hard fence, or the blind descent's planned duration ran out | never |
 //! | emergency stop | the operator | never |
 //!
 //! Conditions about the flight (poses, commands, heartbeats, link, battery,
-//! fence) are raised only while airborne; operator requests always.
+//! fence, neighbours) are raised only while airborne; operator requests always.
+//! A vehicle too close to a neighbour never descends onto it: with the
+//! neighbour below it holds where it is, and lands only once the neighbour
+//! is clear; the one below (or beside) lands, away from the other.
 
 use crate::blind_descent::BlindDescent;
 use crate::geofence::FenceState;
 use crate::limits::FailsafeLimits;
+use crate::separation::SeparationState;
 use crate::{Action, Reason};
 
 /// An operator's request, from the events stream.
@@ -56,6 +60,8 @@ pub struct Inputs {
     pub fence: FenceState,
     /// An operator request that arrived since the last tick.
     pub operator: Option<OperatorRequest>,
+    /// Whether a neighbour is closer than the minimum separation, and where.
+    pub separation: SeparationState,
 }
 
 /// The supervisor's decision after a tick.
@@ -157,6 +163,7 @@ impl Supervisor {
             (flying && !pose_usable, Action::BlindDescent, Reason::PoseLost),
             (self.land_requested, Action::Land, Reason::OperatorLand),
             (flying && inputs.fence == FenceState::SoftBreach, Action::Land, Reason::SoftFenceBreach),
+            (flying && inputs.separation == SeparationState::NeighbourNear, Action::Land, Reason::SeparationBreach),
             (
                 flying && l.battery_land_v > 0.0 && inputs.battery_v.is_some_and(|v| v < l.battery_land_v),
                 Action::Land,
@@ -170,6 +177,7 @@ impl Supervisor {
             ),
             (flying && older(inputs.command_age_ns, l.command_land_after_s), Action::Land, Reason::CommandLost),
             (flying && older(inputs.command_age_ns, l.command_hold_after_s), Action::Hold, Reason::CommandStale),
+            (flying && inputs.separation == SeparationState::NeighbourBelow, Action::Hold, Reason::SeparationBreach),
         ];
         conditions
             .into_iter()
@@ -180,6 +188,9 @@ impl Supervisor {
     /// Whether `action`'s clear condition holds, and what follows it.
     fn cleared(&self, action: Action, inputs: &Inputs) -> Option<(Action, Reason)> {
         match action {
+            Action::Hold if self.decision.reason == Reason::SeparationBreach => {
+                (inputs.separation == SeparationState::Clear).then_some((Action::Land, Reason::SeparationBreach))
+            }
             Action::Hold => inputs
                 .command_age_ns
                 .is_some_and(|a| a <= ns(self.limits.command_hold_after_s))
@@ -236,6 +247,7 @@ mod tests {
             battery_v: Some(3.9),
             fence: FenceState::Inside,
             operator: None,
+            separation: SeparationState::Clear,
         }
     }
 
@@ -402,5 +414,31 @@ mod tests {
         assert_eq!(bad.check().unwrap_err().key, "command_land_after_s");
         let bad = FailsafeLimits { pose_timeout_s: f64::NAN, ..limits() };
         assert_eq!(bad.check().unwrap_err().key, "pose_timeout_s");
+    }
+
+    #[test]
+    fn a_neighbour_too_close_below_holds_until_clear_then_lands_and_one_beside_lands() {
+        let mut s = Supervisor::new(limits());
+        let neighbour = |from: u64, to: u64, state: SeparationState| {
+            move |t: u64| Inputs {
+                separation: if (from..to).contains(&t) { state } else { SeparationState::Clear },
+                ..healthy(t)
+            }
+        };
+        let timeline = script(&mut s, 0, 2000, neighbour(500, 1200, SeparationState::NeighbourBelow));
+        assert_eq!(first(&timeline, Action::Hold), Some((500, Reason::SeparationBreach)));
+        assert!(timeline[500..1200].iter().all(|&(_, a, _)| a == Action::Hold), "held while the neighbour is below");
+        assert_eq!(first(&timeline, Action::Land), Some((1200, Reason::SeparationBreach)), "then it lands");
+        assert_eq!(timeline.last().unwrap().1, Action::Land, "and stays landing");
+
+        let mut s = Supervisor::new(limits());
+        let timeline = script(&mut s, 0, 1000, neighbour(300, 400, SeparationState::NeighbourNear));
+        assert_eq!(first(&timeline, Action::Land), Some((300, Reason::SeparationBreach)));
+        assert!(first(&timeline, Action::Hold).is_none());
+        assert_eq!(timeline.last().unwrap().1, Action::Land);
+
+        let mut s = Supervisor::new(limits());
+        let grounded = |t: u64| Inputs { airborne: false, ..neighbour(0, 1000, SeparationState::NeighbourNear)(t) };
+        assert!(script(&mut s, 0, 1000, grounded).iter().all(|&(_, a, _)| a == Action::None), "not on the ground");
     }
 }

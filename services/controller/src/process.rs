@@ -6,7 +6,8 @@
 //! `<vehicle>/vehicle-telemetry`; publishes `<vehicle>/setpoint`,
 //! `<vehicle>/controller-telemetry` and `<vehicle>/failsafe`. Each step's
 //! setpoint and telemetry carry its pose's timestamp, what woke it and how
-//! long it took from the wake-up; the telemetry counts missed deadlines.
+//! long it took from the wake-up; the telemetry counts missed deadlines. In a
+//! fleet it watches its neighbours' `<neighbour>/pose` for the separation.
 
 use std::ops::ControlFlow;
 use std::path::PathBuf;
@@ -54,6 +55,23 @@ struct Args {
     /// (world ENU, m; `flightstack launch` passes the profile's); none without it.
     #[arg(long, value_parser = parse_geofence)]
     geofence: Option<Geofence>,
+    /// Another vehicle of the fleet in the same airspace, whose
+    /// `<neighbour>/pose` is watched (repeat for each); with
+    /// `--min-separation-m` (`flightstack launch` passes a fleet's).
+    #[arg(long = "neighbour", value_name = "VEHICLE", requires = "min_separation_m")]
+    neighbours: Vec<String>,
+    /// The fleet's minimum separation, m between centres: a neighbour closer
+    /// than this makes the failsafe hold the vehicle where it is (the
+    /// neighbour below it) or land it.
+    #[arg(long, value_parser = parse_separation)]
+    min_separation_m: Option<f64>,
+}
+
+fn parse_separation(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(m) if m.is_finite() && m > 0.0 => Ok(m),
+        _ => Err(format!("{text:?} is not a distance above 0 m")),
+    }
 }
 
 fn parse_geofence(text: &str) -> Result<Geofence, String> {
@@ -93,7 +111,19 @@ pub fn main() -> anyhow::Result<()> {
     let failsafe_out = open_publisher::<FailsafeState>(&node, vehicle)?;
     let mut heartbeat = runtime::HeartbeatSender::open(&node, vehicle, "controller")?;
     let mut law = SupervisedController::new(config.clone(), choice, &vehicle_params, ground_z, args.geofence);
-    tracing::info!(controller = choice.name(), rate_hz = config.rate_hz, geofence = ?args.geofence, "controlling");
+    let neighbour_poses =
+        args.neighbours.iter().map(|n| open_subscriber::<Pose>(&node, n)).collect::<Result<Vec<_>, _>>()?;
+    if let Some(min_m) = args.min_separation_m {
+        law = law.with_separation(min_m, neighbour_poses.len());
+    }
+    tracing::info!(
+        controller = choice.name(),
+        rate_hz = config.rate_hz,
+        geofence = ?args.geofence,
+        neighbours = ?args.neighbours,
+        min_separation_m = ?args.min_separation_m,
+        "controlling"
+    );
 
     // With poses as a trigger the loop also wakes on the pose stream's event.
     let pose_listener = match config.compute_on {
@@ -122,6 +152,11 @@ pub fn main() -> anyhow::Result<()> {
         };
         if let Some(newest) = commands.latest()? {
             command = Some(newest);
+        }
+        for (i, neighbour) in neighbour_poses.iter().enumerate() {
+            if let Some(pose) = neighbour.latest()? {
+                law.observe_neighbour(i, &pose);
+            }
         }
         if let Some(newest) = vehicle_telemetry.latest()? {
             newest_vehicle = Some(newest);

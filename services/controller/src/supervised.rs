@@ -6,7 +6,7 @@
 //! the mission, a hold or a landing where the vehicle is, the blind descent,
 //! or motors off.
 
-use failsafe::{Action, Decision, FenceState, Geofence, Inputs, OperatorRequest, Supervisor};
+use failsafe::{Action, Decision, FenceState, Geofence, Inputs, OperatorRequest, SeparationState, Supervisor};
 use ipc_types::{FailsafeState, FlightPhase, Pose, PositionCommand, SampleHeader};
 use vehicle::VehicleParams;
 
@@ -62,6 +62,15 @@ pub struct SupervisedController {
     newest_usable_pose_ns: Option<u64>,
     newest_pose_unusable: bool,
     target: Option<Target>,
+    separation: Option<NeighbourWatch>,
+}
+
+/// The fleet's neighbours as the controller last saw them.
+#[derive(Debug, Clone)]
+struct NeighbourWatch {
+    min_m: f64,
+    /// Each neighbour's newest tracked, finite pose: capture time (ns) and position (m, world ENU).
+    newest: Vec<Option<(u64, [f64; 3])>>,
 }
 
 impl SupervisedController {
@@ -82,7 +91,34 @@ impl SupervisedController {
             newest_usable_pose_ns: None,
             newest_pose_unusable: false,
             target: None,
+            separation: None,
         }
+    }
+
+    /// Watches `neighbours` other vehicles of the fleet (fed by
+    /// [`Self::observe_neighbour`]): one of them closer than `min_m` (m,
+    /// between centres) raises the supervisor's separation breach.
+    pub fn with_separation(mut self, min_m: f64, neighbours: usize) -> Self {
+        self.separation = Some(NeighbourWatch { min_m, newest: vec![None; neighbours] });
+        self
+    }
+
+    /// Notes neighbour `index`'s pose (of those given to
+    /// [`Self::with_separation`]); untracked or non-finite poses are ignored,
+    /// and a pose older than the pose timeout no longer counts.
+    pub fn observe_neighbour(&mut self, index: usize, pose: &Pose) {
+        let usable = pose.is_tracking_valid() && pose.position_m.iter().all(|c| c.is_finite());
+        if let Some(slot) = self.separation.as_mut().and_then(|w| w.newest.get_mut(index)).filter(|_| usable) {
+            *slot = Some((pose.header.timestamp_ns, pose.position_m));
+        }
+    }
+
+    /// Where the vehicle at `position` stands with its neighbours at `now_ns`.
+    fn separation_state(&self, position: Option<[f64; 3]>, now_ns: u64) -> SeparationState {
+        let (Some(watch), Some(own)) = (&self.separation, position) else { return SeparationState::Clear };
+        let timeout_ns = (self.supervisor.limits().pose_timeout_s * 1e9) as u64;
+        let fresh = watch.newest.iter().flatten().filter(|(t, _)| now_ns.saturating_sub(*t) <= timeout_ns);
+        SeparationState::of(own, fresh.map(|(_, p)| *p), watch.min_m)
     }
 
     /// Feeds a motion-capture pose through the pose gate; only usable poses reach the law.
@@ -140,6 +176,7 @@ impl SupervisedController {
             battery_v: external.battery_v,
             fence,
             operator: external.operator,
+            separation: self.separation_state(position, now),
         });
         let frozen = self.newest_pose_unusable || pose_age.is_none_or(|a| a as f64 * 1e-9 > limits.pose_freeze_after_s);
         self.law.set_adaptation_frozen(frozen);
