@@ -5,6 +5,7 @@
 
 mod criticality;
 pub mod defaults;
+pub mod fleet;
 pub mod latency;
 mod liveness;
 mod monitor;
@@ -12,6 +13,7 @@ pub mod process_table;
 mod processes;
 pub mod profile;
 mod resources;
+pub mod separation;
 pub mod summary;
 
 use std::collections::HashMap;

@@ -229,26 +229,52 @@ fn natnet_target(v: &VehicleProfile) -> String {
     }
 }
 
+/// One `sim-plant` per airspace (the simulated vehicles on one NatNet
+/// stream), flying them all in one `Fleet` from their initial positions and
+/// playing their one Motive.
 fn sim_plant(profile: &Profile, _: Option<&Path>) -> Vec<Instance> {
-    per_vehicle(profile, "sim-plant", |v| {
-        let VehicleLink::SimPlant(plant) = &v.link else { return None };
-        let mut args = vec![
-            "--vehicle".into(),
-            v.name.clone(),
-            "--plant".into(),
-            path(plant),
-            "--natnet-target".into(),
-            natnet_target(v),
-            "--natnet-bind".into(),
-            format!("{}:0", v.mocap_server),
-            "--rigid-body-id".into(),
-            v.rigid_body_id.to_string(),
-            "--seed".into(),
-            v.seed.to_string(),
-        ];
-        args.extend(natnet_command(v));
-        Some(args)
-    })
+    profile
+        .airspaces()
+        .into_iter()
+        .filter(|airspace| matches!(airspace[0].link, VehicleLink::SimPlant(_)))
+        .map(|airspace| {
+            let members: Vec<serde_json::Value> = airspace
+                .iter()
+                .map(|v| {
+                    let plant = v.link.plant_file().map(path);
+                    serde_json::json!({
+                        "vehicle": v.name,
+                        "plant": plant,
+                        "rigid_body_id": v.rigid_body_id,
+                        "start_m": [v.initial_position_m[0], v.initial_position_m[1]],
+                        "seed": v.seed,
+                    })
+                })
+                .collect();
+            let first = airspace[0];
+            let mut args = vec![
+                "--fleet".into(),
+                serde_json::Value::Array(members).to_string(),
+                "--natnet-target".into(),
+                natnet_target(first),
+                "--natnet-bind".into(),
+                format!("{}:0", first.mocap_server),
+            ];
+            args.extend(natnet_command(first));
+            shared_instance(&airspace, "sim-plant", args)
+        })
+        .collect()
+}
+
+/// One instance serving `vehicles` (labelled `cf1+cf2/<role>`) with `args`.
+fn shared_instance(vehicles: &[&VehicleProfile], role: &str, args: Vec<String>) -> Instance {
+    let names: Vec<String> = vehicles.iter().map(|v| v.name.clone()).collect();
+    Instance {
+        label: format!("{}/{role}", names.join("+")),
+        vehicles: names,
+        args,
+        realtime: realtime(vehicles.iter().copied(), role),
+    }
 }
 
 /// What both radios take: the vehicle, its rigid body and the arming limits the profile sets.
@@ -307,6 +333,11 @@ fn controller(profile: &Profile, _: Option<&Path>) -> Vec<Instance> {
         if let Some(fence) = &v.geofence {
             args.extend(["--geofence".into(), serde_json::to_string(fence).expect("a fence is plain numbers")]);
         }
+        if let Some(rule) = &profile.separation {
+            let neighbours = profile.vehicles.iter().filter(|w| w.mocap_listen == v.mocap_listen && w.name != v.name);
+            args.extend(neighbours.flat_map(|w| ["--neighbour".to_owned(), w.name.clone()]));
+            args.extend(["--min-separation-m".into(), rule.min_m.to_string()]);
+        }
         Some(args)
     })
 }
@@ -317,19 +348,13 @@ fn waypointer(profile: &Profile, _: Option<&Path>) -> Vec<Instance> {
     })
 }
 
-/// One `mocap` per distinct `mocap.listen` address, in profile order,
-/// shared by the vehicles that receive there: Motive sends every rigid body
-/// in each frame, and streams unicast to one client port. The profile has
-/// checked that vehicles sharing an address share the server and its settings.
+/// One `mocap` per airspace (distinct `mocap.listen` address), in profile
+/// order, shared by the vehicles that receive there: Motive sends every
+/// rigid body in each frame, and streams unicast to one client port. The
+/// profile has checked that vehicles sharing an address share the server
+/// and its settings.
 fn mocap(profile: &Profile, _: Option<&Path>) -> Vec<Instance> {
-    let mut streams: Vec<Vec<&VehicleProfile>> = Vec::new();
-    for v in &profile.vehicles {
-        match streams.iter_mut().find(|stream| stream[0].mocap_listen == v.mocap_listen) {
-            Some(stream) => stream.push(v),
-            None => streams.push(vec![v]),
-        }
-    }
-    streams.into_iter().map(|stream| mocap_instance(&stream)).collect()
+    profile.airspaces().into_iter().map(|airspace| mocap_instance(&airspace)).collect()
 }
 
 fn mocap_instance(stream: &[&VehicleProfile]) -> Instance {
@@ -351,13 +376,7 @@ fn mocap_instance(stream: &[&VehicleProfile]) -> Instance {
     if let Some(pinned) = &first.natnet_version {
         args.extend(["--natnet-version".into(), pinned.clone()]);
     }
-    let vehicles: Vec<String> = stream.iter().map(|v| v.name.clone()).collect();
-    Instance {
-        label: format!("{}/mocap", vehicles.join("+")),
-        vehicles,
-        args,
-        realtime: realtime(stream.iter().copied(), "mocap"),
-    }
+    shared_instance(stream, "mocap", args)
 }
 
 #[cfg(test)]
@@ -469,5 +488,22 @@ mod tests {
                 .collect();
             assert!(bins.contains(&p.binary), "package {} builds {bins:?}, not {}", p.package, p.binary);
         }
+    }
+
+    #[test]
+    fn a_fleet_shares_one_sim_plant_and_each_controller_watches_its_neighbours() {
+        let fleet = Profile::load(&crate::repository_root().join("deploy/fleets/crossing.toml")).unwrap();
+        let plants = sim_plant(&fleet, None);
+        assert_eq!(plants.len(), 1);
+        assert_eq!(plants[0].label, "cf1+cf2+cf3+cf4/sim-plant");
+        let json = &plants[0].args[plants[0].args.iter().position(|a| a == "--fleet").unwrap() + 1];
+        let members: serde_json::Value = serde_json::from_str(json).unwrap();
+        assert_eq!(members[1]["vehicle"], "cf2");
+        assert_eq!(members[1]["start_m"], serde_json::json!([0.6, 0.0]));
+        assert_eq!(members[3]["rigid_body_id"], 4);
+        let controllers = controller(&fleet, None);
+        let cf2 = controllers[1].args.join(" ");
+        assert!(cf2.contains("--neighbour cf1 --neighbour cf3 --neighbour cf4 --min-separation-m 0.3"), "{cf2}");
+        assert_eq!(mocap(&fleet, None).len(), 1);
     }
 }

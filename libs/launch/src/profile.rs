@@ -12,14 +12,19 @@ use failsafe::Geofence;
 use runtime::realtime::RealtimeSettings;
 use serde::Deserialize;
 use sim_plant::plant_file::PlantConfig;
+use toml::Table;
 use vehicle::VehicleParams;
 use waypointer::{Mission, MissionRunner, StartPose};
+
+use crate::fleet;
+use crate::separation::{check_missions, Separation};
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct ProfileFile {
     #[serde(rename = "vehicle")]
     vehicles: Vec<VehicleFile>,
+    separation: Option<Separation>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -43,6 +48,7 @@ struct VehicleFile {
     arming: ArmingFile,
     #[serde(default)]
     realtime: BTreeMap<String, RealtimeSettings>,
+    initial_position: Option<[f64; 3]>,
 }
 
 /// The radio's checks before the motors unlock (`[vehicle.arming]`): each
@@ -128,6 +134,10 @@ pub struct VehicleProfile {
     /// Opt-in real-time settings by process name (`[vehicle.realtime.<process>]`,
     /// the process's role in the process table: `controller`, `radio`, ...).
     pub realtime: BTreeMap<String, RealtimeSettings>,
+    /// Where the vehicle rests at the start, m, world ENU (z on its floor):
+    /// the simulator starts it there, and the fence and separation checks
+    /// place its mission from there (the origin unless the file says).
+    pub initial_position_m: [f64; 3],
 }
 
 /// How a vehicle is reached, from its `radio` and `plant` keys.
@@ -154,38 +164,98 @@ impl VehicleLink {
     }
 }
 
-/// A loaded launch profile.
+/// A loaded launch profile or fleet file.
 #[derive(Debug, Clone)]
 pub struct Profile {
     /// The file it came from.
     pub source: PathBuf,
     /// The vehicles, each with its own processes.
     pub vehicles: Vec<VehicleProfile>,
+    /// The minimum separation between vehicles of one airspace, if set.
+    pub separation: Option<Separation>,
 }
 
 impl Profile {
-    /// Loads and checks `file`, and every file it names.
+    /// Loads and checks `file`, a profile (`[[vehicle]]` tables) or a fleet
+    /// file (`fleet_version`, [`crate::fleet`]), and every file it names.
     pub fn load(file: &Path) -> anyhow::Result<Self> {
         let text = std::fs::read_to_string(file).with_context(|| format!("read profile {}", file.display()))?;
-        let parsed: ProfileFile = toml::from_str(&text).with_context(|| format!("profile {}", file.display()))?;
+        let table: Table = toml::from_str(&text).with_context(|| format!("profile {}", file.display()))?;
+        let (vehicles, separation, labels) = if fleet::is_fleet(&table) {
+            let fleet = fleet::vehicles(&table, file)?;
+            let labels: Vec<String> = fleet
+                .vehicles
+                .iter()
+                .map(|v| format!("fleet {}: vehicles.{}", file.display(), v["name"].as_str().unwrap_or("?")))
+                .collect();
+            let vehicles = fleet
+                .vehicles
+                .into_iter()
+                .zip(&labels)
+                .map(|(v, label)| vehicle_file(v, &table, label))
+                .collect::<anyhow::Result<Vec<_>>>()?;
+            (vehicles, fleet.separation, labels)
+        } else {
+            let parsed: ProfileFile =
+                toml::Value::Table(table).try_into().with_context(|| format!("profile {}", file.display()))?;
+            if let Some(rule) = &parsed.separation {
+                rule.check().map_err(|(key, reason)| {
+                    anyhow::anyhow!("profile {}: key `separation.{key}`: {reason}", file.display())
+                })?;
+            }
+            let labels =
+                (0..parsed.vehicles.len()).map(|i| format!("profile {}: vehicle[{i}]", file.display())).collect();
+            (parsed.vehicles, parsed.separation, labels)
+        };
         let dir = file.parent().unwrap_or(Path::new("."));
-        if parsed.vehicles.is_empty() {
+        if vehicles.is_empty() {
             bail!("profile {}: key `vehicle`: at least one [[vehicle]] is needed", file.display());
         }
-        let vehicles = parsed
-            .vehicles
+        let vehicles = vehicles
             .into_iter()
-            .enumerate()
-            .map(|(i, v)| resolve(v, dir).with_context(|| format!("profile {}: vehicle[{i}]", file.display())))
+            .zip(&labels)
+            .map(|(v, label)| resolve(v, dir).with_context(|| label.clone()))
             .collect::<anyhow::Result<Vec<_>>>()?;
         for (i, v) in vehicles.iter().enumerate() {
-            check_against_earlier(v, &vehicles[..i])
-                .map_err(|reason| anyhow::anyhow!("profile {}: vehicle[{i}]: {reason}", file.display()))?;
+            check_against_earlier(v, &vehicles[..i]).map_err(|reason| anyhow::anyhow!("{}: {reason}", labels[i]))?;
         }
-        let profile = Self { source: file.to_owned(), vehicles };
+        let profile = Self { source: file.to_owned(), vehicles, separation };
+        if let Some(rule) = &profile.separation {
+            for airspace in profile.airspaces() {
+                check_missions(&airspace, rule).map_err(|reason| anyhow::anyhow!("{}: {reason}", file.display()))?;
+            }
+        }
         check_realtime(&profile)?;
         Ok(profile)
     }
+
+    /// The vehicles grouped by airspace, in profile order: those on one
+    /// NatNet stream (one `mocap.listen`) fly in one room, and in simulation
+    /// in one `sim-plant`.
+    pub fn airspaces(&self) -> Vec<Vec<&VehicleProfile>> {
+        let mut airspaces: Vec<Vec<&VehicleProfile>> = Vec::new();
+        for v in &self.vehicles {
+            match airspaces.iter_mut().find(|a| a[0].mocap_listen == v.mocap_listen) {
+                Some(airspace) => airspace.push(v),
+                None => airspaces.push(vec![v]),
+            }
+        }
+        airspaces
+    }
+}
+
+/// A fleet vehicle's merged table as a profile's `[[vehicle]]`; an unknown
+/// key is named where the fleet file (`file`) wrote it.
+fn vehicle_file(merged: Table, file: &Table, label: &str) -> anyhow::Result<VehicleFile> {
+    let name = merged["name"].as_str().unwrap_or_default().to_owned();
+    toml::Value::Table(merged).try_into().map_err(|e: toml::de::Error| {
+        let message = e.message().to_owned();
+        let unknown = message.strip_prefix("unknown field `").and_then(|rest| rest.split('`').next());
+        match unknown.and_then(|key| fleet::locate_key(file, &name, key)) {
+            Some(place) => anyhow::anyhow!("{label}: key `{place}`: {message}"),
+            None => anyhow::anyhow!("{label}: {message}"),
+        }
+    })
 }
 
 /// Refuses a `[vehicle.realtime.<process>]` table naming no process of its
@@ -236,22 +306,29 @@ fn simulates_its_motive(v: &VehicleProfile) -> bool {
 
 /// Refuses what clashes between `v` and the vehicles before it: a name
 /// twice; two simulated Motives on one command port; and a shared NatNet
-/// stream (one `mocap.listen`, so one `mocap` process) whose vehicles
-/// disagree on the server, are simulated (each plays its own Motive) or
-/// share a rigid body.
+/// stream (one `mocap.listen`, so one `mocap` process and one room) whose
+/// vehicles disagree on the server, mix simulated and real vehicles, hold a
+/// vehicle that simulates its own Motive (`radio = "sim://"`), or share a
+/// rigid body. Simulated vehicles of one stream fly in one `sim-plant`,
+/// which plays their one Motive.
 fn check_against_earlier(v: &VehicleProfile, earlier: &[VehicleProfile]) -> Result<(), String> {
     if earlier.iter().any(|w| w.name == v.name) {
         return Err(format!("key `name`: {:?} is taken by an earlier vehicle", v.name));
     }
     let handshakes = |w: &VehicleProfile| simulates_its_motive(w) && w.natnet_version.is_none();
-    if handshakes(v) && earlier.iter().any(|w| handshakes(w) && w.mocap_command_port == v.mocap_command_port) {
-        return Err("mocap.command_port must differ between simulated vehicles (each simulates its own Motive)".into());
+    let other_motive = |w: &&VehicleProfile| w.mocap_listen != v.mocap_listen && handshakes(w);
+    if handshakes(v) && earlier.iter().filter(other_motive).any(|w| w.mocap_command_port == v.mocap_command_port) {
+        return Err("mocap.command_port must differ between simulated Motives (each NatNet stream's own)".into());
     }
     let Some(stream) = earlier.iter().find(|w| w.mocap_listen == v.mocap_listen) else { return Ok(()) };
     let shared =
         format!("mocap.listen {} is {}'s too (one NatNet stream, one mocap process)", v.mocap_listen, stream.name);
-    if simulates_its_motive(v) || simulates_its_motive(stream) {
-        return Err(format!("{shared}, but a simulated vehicle streams its own Motive: give it its own mocap.listen"));
+    let in_process_motive = |w: &VehicleProfile| matches!(w.link, VehicleLink::RadioSim(_));
+    if in_process_motive(v) || in_process_motive(stream) {
+        return Err(format!("{shared}, but `radio = \"sim://\"` streams its own Motive: give it its own mocap.listen"));
+    }
+    if simulates_its_motive(v) != simulates_its_motive(stream) {
+        return Err(format!("{shared}, but one is simulated and the other real: a room is one or the other"));
     }
     let settings =
         |w: &VehicleProfile| (w.mocap_server, w.mocap_command_port, w.mocap_multicast, w.natnet_version.clone());
@@ -318,10 +395,11 @@ fn resolve(v: VehicleFile, dir: &Path) -> anyhow::Result<VehicleProfile> {
     };
     let mission_file = dir.join(&v.mission);
     let mission = Mission::load(&mission_file).context("key `mission`")?;
+    let initial_position_m = initial_position(v.initial_position, plant.floor_z_m)?;
     if let Some(fence) = &v.geofence {
         fence.check().map_err(|(key, reason)| anyhow::anyhow!("key `geofence.{key}`: {reason}"))?;
         let ground_z = plant.floor_z_m + plant.vehicle.geometry.contact_offset_m;
-        mission_inside(&mission, &mission_file, fence, ground_z)?;
+        mission_inside(&mission, &mission_file, fence, initial_position_m, ground_z)?;
     }
     for (name, settings) in &v.realtime {
         settings.check().map_err(|(key, reason)| anyhow::anyhow!("key `realtime.{name}.{key}`: {reason}"))?;
@@ -345,21 +423,47 @@ fn resolve(v: VehicleFile, dir: &Path) -> anyhow::Result<VehicleProfile> {
         geofence: v.geofence,
         arming: v.arming,
         realtime: v.realtime,
+        initial_position_m,
     })
+}
+
+/// Farthest an initial position's z may lie from the floor, m.
+const INITIAL_Z_TOLERANCE_M: f64 = 0.05;
+
+/// The `initial_position` key: finite, resting on the floor at `floor_z_m`
+/// (m); the origin on the floor when absent.
+fn initial_position(given: Option<[f64; 3]>, floor_z_m: f64) -> anyhow::Result<[f64; 3]> {
+    let Some(p) = given else { return Ok([0.0, 0.0, floor_z_m]) };
+    if !p.iter().all(|c| c.is_finite()) {
+        bail!("key `initial_position`: {p:?} is not a finite position");
+    }
+    if (p[2] - floor_z_m).abs() > INITIAL_Z_TOLERANCE_M {
+        bail!(
+            "key `initial_position`: z = {} m is not on the floor at {floor_z_m} m (vehicles start resting on the floor)",
+            p[2]
+        );
+    }
+    Ok(p)
 }
 
 /// Refuses a mission that commands a position outside `fence`, naming the
 /// mission file and the segment. The mission is placed as the simulator
-/// flies it, from the floor at the world origin (`ground_z_m`, m): in the
-/// lab, start the vehicle there.
-fn mission_inside(mission: &Mission, file: &Path, fence: &Geofence, ground_z_m: f64) -> anyhow::Result<()> {
-    let start = StartPose { x_m: 0.0, y_m: 0.0, yaw_rad: 0.0, ground_z_m };
+/// flies it, from the floor (`ground_z_m`, m) at the initial position (m,
+/// world ENU): in the lab, start the vehicle there.
+fn mission_inside(
+    mission: &Mission,
+    file: &Path,
+    fence: &Geofence,
+    initial_m: [f64; 3],
+    ground_z_m: f64,
+) -> anyhow::Result<()> {
+    let start = StartPose { x_m: initial_m[0], y_m: initial_m[1], yaw_rad: 0.0, ground_z_m };
     for section in MissionRunner::new(mission.clone(), start).sections() {
         let [x, y, z] = section.setpoint.position_m;
         if !fence.contains([x, y, z]) {
             bail!(
                 "key `geofence`: mission {} segment {} ({:?}) commands ({x:.3}, {y:.3}, {z:.3}) m, outside the fence \
-                 from {:?} to {:?} m (missions start at the world origin)",
+                 from {:?} to {:?} m (missions start at the vehicle's initial_position)",
                 file.display(),
                 section.index,
                 section.kind,
@@ -576,10 +680,72 @@ mod tests {
         let other_server = lab.replace("10.0.0.5", "10.0.0.6");
         let error = refused("stream-servers", real("cf1", 1, lab) + &real("cf2", 2, &other_server));
         assert!(error.contains("mocap.listen 0.0.0.0:1511 is cf1's too") && error.contains("mocap.server"), "{error}");
-        let sim = vehicle("cf2", None, "listen = \"0.0.0.0:1511\", command_port = 1520", "rigid_body_id = 2\n");
+        let sim = vehicle("cf2", None, "listen = \"0.0.0.0:1511\", server = \"10.0.0.5\"", "rigid_body_id = 2\n");
         let error = refused("stream-sim", real("cf1", 1, lab) + &sim);
-        assert!(error.contains("simulated vehicle streams its own Motive"), "{error}");
+        assert!(error.contains("one is simulated and the other real"), "{error}");
+        let in_process = vehicle("cf2", Some("sim://"), "listen = \"0.0.0.0:1511\"", "rigid_body_id = 2\n");
+        let error = refused("stream-sim-radio", real("cf1", 1, lab) + &in_process);
+        assert!(error.contains("streams its own Motive"), "{error}");
         let error = refused("stream-name", real("cf1", 1, lab) + &real("cf1", 2, &lab.replace("1511", "1521")));
         assert!(error.contains("`name`") && error.contains("cf1"), "{error}");
+    }
+
+    #[test]
+    fn the_crossing_fleet_loads_into_one_airspace_with_its_separation() {
+        let file = crate::repository_root().join("deploy/fleets/crossing.toml");
+        let fleet = Profile::load(&file).unwrap();
+        let names: Vec<&str> = fleet.vehicles.iter().map(|v| v.name.as_str()).collect();
+        assert_eq!(names, ["cf1", "cf2", "cf3", "cf4"]);
+        assert_eq!(fleet.separation.map(|s| s.min_m), Some(0.3));
+        assert_eq!(fleet.airspaces().len(), 1);
+        assert_eq!(fleet.vehicles[1].initial_position_m, [0.6, 0.0, 0.0]);
+        assert_eq!(fleet.vehicles[3].choice, ControllerChoice::MracLinear, "cf4 overrides its type");
+        assert_eq!(fleet.vehicles[0].choice, ControllerChoice::MracRbf);
+    }
+
+    /// The crossing fleet with `edit` applied to its text, written beside the original (its paths hold).
+    fn crossing_with(name: &str, edit: impl Fn(String) -> String) -> anyhow::Result<Profile> {
+        let dir = crate::repository_root().join("deploy/fleets");
+        let text = edit(std::fs::read_to_string(dir.join("crossing.toml")).unwrap());
+        let file = dir.join(format!(".test-{}-{name}.toml", std::process::id()));
+        std::fs::write(&file, text).unwrap();
+        let loaded = Profile::load(&file);
+        std::fs::remove_file(&file).unwrap();
+        loaded
+    }
+
+    #[test]
+    fn a_mission_pair_closer_than_the_separation_is_refused_naming_both() {
+        // cf2 crosses at cf1's height: they meet head on.
+        let head_on = crossing_with("head-on", |t| t.replace("crossing-west.toml", "crossing-east-back.toml"));
+        let missions = crate::repository_root().join("deploy/missions");
+        assert!(
+            format!("{:#}", head_on.unwrap_err()).contains("crossing-east-back.toml"),
+            "a missing mission is named"
+        );
+        let level = std::fs::read_to_string(missions.join("crossing-west.toml"))
+            .unwrap()
+            .replace("height_m = 0.8", "height_m = 0.4");
+        let tmp = missions.join(format!(".test-{}-level.toml", std::process::id()));
+        std::fs::write(&tmp, level).unwrap();
+        let name = tmp.file_name().unwrap().to_str().unwrap().to_owned();
+        let refused = crossing_with("level", |t| t.replace("crossing-west.toml", &name));
+        std::fs::remove_file(&tmp).unwrap();
+        let error = format!("{:#}", refused.unwrap_err());
+        assert!(error.contains("separation.min_m") && error.contains("cf1") && error.contains("cf2"), "{error}");
+        assert!(error.contains("segment 3"), "the crossing goto is named: {error}");
+        // Far enough apart vertically, but the north-south pair crosses during the east-west crossing.
+        let overlapping = crossing_with("overlap", |t| t.replace("min_m = 0.3", "min_m = 0.45"));
+        assert!(format!("{:#}", overlapping.unwrap_err()).contains("0.400 m apart"));
+    }
+
+    #[test]
+    fn fleet_vehicles_start_on_the_floor() {
+        let floating = crossing_with("floating", |t| t.replace("[0.6, 0.0, 0.0]", "[0.6, 0.0, 0.5]"));
+        let error = format!("{:#}", floating.unwrap_err());
+        assert!(error.contains("vehicles.cf2") && error.contains("initial_position"), "{error}");
+        let unknown = crossing_with("unknown", |t| t.replace("seed = 2", "seed = 2\nsead = 3"));
+        let error = format!("{:#}", unknown.unwrap_err());
+        assert!(error.contains("vehicles.cf2.sead"), "{error}");
     }
 }
