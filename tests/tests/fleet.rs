@@ -1,0 +1,202 @@
+//! A fleet in one airspace, flown by the real binaries: four simulated
+//! Crazyflies crossing in pairs keep the minimum separation (measured on the
+//! truth stream), a mission pair that would break it is refused at load, and
+//! a vehicle pushed toward its neighbour trips both failsafes without a
+//! collision or a climb.
+
+mod common;
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use common::{free_udp_port, repo, scratch, Bus};
+
+/// `deploy/fleets/crossing.toml` for `dir`: its paths absolute, its NatNet
+/// ports free ones, `edit` applied to its text.
+fn crossing_fleet(dir: &Path, edit: impl Fn(String) -> String) -> PathBuf {
+    let deploy = repo().canonicalize().unwrap().join("deploy");
+    let text = std::fs::read_to_string(deploy.join("fleets/crossing.toml")).unwrap();
+    let ports = format!("listen = \"127.0.0.1:{}\", command_port = {}", free_udp_port(), free_udp_port());
+    let text = text
+        .replace("\"../", &format!("\"{}/", deploy.display()))
+        .replace("listen = \"127.0.0.1:1511\", command_port = 1510", &ports);
+    let file = dir.join("fleet.toml");
+    std::fs::write(&file, edit(text)).unwrap();
+    file
+}
+
+/// Every `/<vehicle>/<stream>` message of the recording as JSON, by topic.
+fn recorded(file: &Path) -> BTreeMap<String, Vec<serde_json::Value>> {
+    let bytes = std::fs::read(file).unwrap();
+    let mut topics: BTreeMap<String, Vec<serde_json::Value>> = BTreeMap::new();
+    for message in mcap::MessageStream::new(&bytes).unwrap() {
+        let message = message.unwrap();
+        topics.entry(message.channel.topic.clone()).or_default().push(serde_json::from_slice(&message.data).unwrap());
+    }
+    topics
+}
+
+/// The true positions of `vehicles` sample by sample (m, world ENU), with the
+/// simulated time of each (s).
+fn truth_tracks(topics: &BTreeMap<String, Vec<serde_json::Value>>, vehicles: &[&str]) -> Vec<Vec<(f64, [f64; 3])>> {
+    vehicles
+        .iter()
+        .map(|v| {
+            topics[&format!("/{v}/truth")]
+                .iter()
+                .map(|t| {
+                    let p = &t["position_m"];
+                    (t["sim_time_s"].as_f64().unwrap(), [0, 1, 2].map(|i| p[i].as_f64().unwrap()))
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// The smallest distance between any two vehicles at one truth sample (m),
+/// the pair and the time (s). One sim-plant steps them together, so sample
+/// `i` of every vehicle is the same instant.
+fn closest_approach(tracks: &[Vec<(f64, [f64; 3])>], names: &[&str]) -> (f64, String, f64) {
+    let samples = tracks.iter().map(Vec::len).min().unwrap();
+    let mut closest = (f64::INFINITY, String::new(), 0.0);
+    for i in 0..samples {
+        for a in 0..tracks.len() {
+            for b in a + 1..tracks.len() {
+                let (t, pa) = tracks[a][i];
+                let pb = tracks[b][i].1;
+                let d = (0..3).map(|k| (pa[k] - pb[k]).powi(2)).sum::<f64>().sqrt();
+                if d < closest.0 {
+                    closest = (d, format!("{}-{}", names[a], names[b]), t);
+                }
+            }
+        }
+    }
+    closest
+}
+
+/// Fails on any collision the simulator logged.
+fn assert_no_collision(said: &str) {
+    let collisions: Vec<&str> = said.lines().filter(|l| l.contains("ERROR") && l.contains("collision")).collect();
+    assert!(collisions.is_empty(), "{collisions:#?}");
+}
+
+/// Runs `flightstack launch fleet` for `seconds`, recording into `dir`;
+/// returns the summary and everything it printed. The launch must succeed.
+fn fly(bus: &Bus, fleet: &Path, seconds: u64, dir: &Path) -> (serde_json::Value, String) {
+    let (recording, summary) = (dir.join("fleet.mcap"), dir.join("summary.json"));
+    let out = bus
+        .command("flightstack")
+        .arg("launch")
+        .arg(fleet)
+        .args(["--duration", &seconds.to_string(), "--record"])
+        .arg(&recording)
+        .arg("--json")
+        .arg(&summary)
+        .output()
+        .unwrap();
+    let said = String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "launch failed: {}\n{said}", out.status);
+    (serde_json::from_slice(&std::fs::read(summary).unwrap()).unwrap(), said)
+}
+
+#[test]
+fn four_crossing_crazyflies_keep_the_minimum_separation() {
+    let bus = Bus::new("fleet-cross");
+    let dir = scratch("fleet-cross");
+    let fleet = crossing_fleet(&dir, |t| t);
+    let (summary, said) = fly(&bus, &fleet, 43, &dir);
+    let names = ["cf1", "cf2", "cf3", "cf4"];
+    for v in names {
+        let failsafe = &summary["vehicles"][v]["failsafe"];
+        assert_eq!(failsafe.as_array().map(Vec::len), Some(0), "{v}: {failsafe:#}");
+    }
+    assert_no_collision(&said);
+    let topics = recorded(&dir.join("fleet.mcap"));
+    let tracks = truth_tracks(&topics, &names);
+    let (closest, pair, at_s) = closest_approach(&tracks, &names);
+    println!("crossing fleet: closest approach {closest:.3} m ({pair} at {at_s:.2} s)");
+    assert!(closest >= 0.3, "{pair} came {closest:.3} m apart at {at_s:.2} s");
+    // Each crossed to the far side: the end of its mission, 1.2 m from its start.
+    let ends = [[0.6, 0.0], [-0.6, 0.0], [0.0, 0.6], [0.0, -0.6]];
+    for ((v, track), end) in names.iter().zip(&tracks).zip(ends) {
+        let (_, last) = track[track.len() - 1];
+        let off = ((last[0] - end[0]).powi(2) + (last[1] - end[1]).powi(2)).sqrt();
+        assert!(off < 0.05 && last[2] < 0.05, "{v} ended at {last:?}, not on the floor at {end:?}");
+    }
+}
+
+#[test]
+fn a_mission_pair_closer_than_the_separation_is_refused_at_load() {
+    let bus = Bus::new("fleet-refuse");
+    let dir = scratch("fleet-refuse");
+    // cf2 crosses at cf1's height: head on.
+    let west = repo().join("deploy/missions/crossing-west.toml");
+    let level = std::fs::read_to_string(west).unwrap().replace("height_m = 0.8", "height_m = 0.4");
+    std::fs::write(dir.join("level-west.toml"), level).unwrap();
+    let level_file = dir.join("level-west.toml");
+    let fleet = crossing_fleet(&dir, |t| {
+        let west = t.lines().find(|l| l.contains("crossing-west.toml")).unwrap().to_owned();
+        t.replace(&west, &format!("mission = \"{}\"", level_file.display()))
+    });
+    let mut launch = bus.command("flightstack");
+    let started = Instant::now();
+    let out = launch.arg("launch").arg(&fleet).output().unwrap();
+    let said = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "launched: {said}");
+    assert!(started.elapsed() < Duration::from_secs(10), "refused at load, before any process");
+    for part in ["fleet.toml", "separation.min_m", "cf1", "cf2", "level-west.toml"] {
+        assert!(said.contains(part), "{part:?} not in {said}");
+    }
+}
+
+#[test]
+fn a_vehicle_pushed_toward_its_neighbour_trips_the_separation_failsafe_without_collision_or_climb() {
+    let bus = Bus::new("fleet-push");
+    let dir = scratch("fleet-push");
+    let deploy = repo().canonicalize().unwrap().join("deploy");
+    // cf2 hovers 0.5 m east of cf1, at 0.5 m; from 12 s a 45 mN push (an
+    // eighth of its weight) drives it west, toward cf1, for 2 s.
+    let plant = std::fs::read_to_string(deploy.join("plants/thesis-ground-effect.toml"))
+        .unwrap()
+        .replace("\"../", &format!("\"{}/", deploy.display()))
+        + "\n[[effect]]\nid = \"push\"\nforce_n = [-0.045, 0.0, 0.0]\nstart_s = 12.0\nduration_s = 2.0\n";
+    let pushed = dir.join("pushed.toml");
+    std::fs::write(&pushed, plant).unwrap();
+    let fleet = dir.join("pair.toml");
+    std::fs::write(
+        &fleet,
+        format!(
+            "fleet_version = 1\n[separation]\nmin_m = 0.3\n\
+             [all]\ncontroller = \"mrac-rbf\"\nmission = \"{deploy}/missions/hover-half-metre.toml\"\n\
+             plant = \"{deploy}/plants/thesis-ground-effect.toml\"\n\
+             mocap = {{ listen = \"127.0.0.1:{}\", command_port = {} }}\n\
+             [vehicles.cf1]\nrigid_body_id = 1\ninitial_position = [0.0, 0.0, 0.0]\n\
+             [vehicles.cf2]\nrigid_body_id = 2\ninitial_position = [0.5, 0.0, 0.0]\nplant = \"{}\"\n",
+            free_udp_port(),
+            free_udp_port(),
+            pushed.display(),
+            deploy = deploy.display(),
+        ),
+    )
+    .unwrap();
+    let (summary, said) = fly(&bus, &fleet, 24, &dir);
+    assert_no_collision(&said);
+    for v in ["cf1", "cf2"] {
+        let failsafe = summary["vehicles"][v]["failsafe"].to_string();
+        assert!(failsafe.contains("SeparationBreach"), "{v}: {failsafe}");
+    }
+    let topics = recorded(&dir.join("fleet.mcap"));
+    let names = ["cf1", "cf2"];
+    let tracks = truth_tracks(&topics, &names);
+    let (closest, _, at_s) = closest_approach(&tracks, &names);
+    println!("pushed pair: closest approach {closest:.3} m at {at_s:.2} s");
+    assert!(closest > 0.15, "came {closest:.3} m apart at {at_s:.2} s");
+    for (v, track) in names.iter().zip(&tracks) {
+        let before_push = track.iter().filter(|(t, _)| *t < 12.0).map(|(_, p)| p[2]).fold(0.0, f64::max);
+        let after = track.iter().filter(|(t, _)| *t >= 12.0).map(|(_, p)| p[2]).fold(0.0, f64::max);
+        assert!(after < before_push + 0.02, "{v} climbed: {after:.3} m after the push, {before_push:.3} m before");
+        let (_, last) = track[track.len() - 1];
+        assert!(last[2] < 0.05, "{v} is down at the end: {last:?}");
+    }
+}
