@@ -5,13 +5,14 @@
 
 use nalgebra::Vector3;
 use serde::Serialize;
-use sim_plant::forces::{ForceModel, MotorInputs};
+use sim_plant::forces::MotorInputs;
 use sim_plant::state::FlightState;
 
 use crate::derivatives::{Differentiated, KinematicSample};
 use crate::evaluate::residuals_at;
 use crate::features::Feature;
 use crate::model_file::Model;
+use crate::model_forces::ModelForces;
 use crate::residual::effective_pwm;
 use crate::stats::{autocorrelation, lagged_correlation, ljung_box, mean};
 
@@ -87,9 +88,9 @@ pub struct ComparisonSeries {
 /// Compares `model` with `data`, predicting `horizon_s` ahead.
 pub fn compare(model: &Model, data: &Differentiated, horizon_s: f64) -> (Comparison, ComparisonSeries) {
     let samples = &data.samples;
-    let force_model = model.force_model_with(&[]);
+    let forces = ModelForces::of(model);
     let all: Vec<usize> = (0..samples.len()).collect();
-    let residual = residuals_at(&force_model, data, &all);
+    let residual = residuals_at(&forces, data, &all);
     let axis = |k: usize| residual.iter().map(|r| r[k]).collect::<Vec<f64>>();
     let components = [axis(0), axis(1), axis(2)];
     let rmse = components.clone().map(|c| (c.iter().map(|v| v * v).sum::<f64>() / c.len().max(1) as f64).sqrt());
@@ -97,7 +98,7 @@ pub fn compare(model: &Model, data: &Differentiated, horizon_s: f64) -> (Compari
         let (q, p) = ljung_box(&c, WHITENESS_LAGS);
         Whiteness { lag1: autocorrelation(&c, 1), ljung_box_q: q, p_value: p, white: p >= 0.05 }
     });
-    let (measured, predicted, prediction_t_s) = predict(&force_model, data, horizon_s);
+    let (measured, predicted, prediction_t_s) = predict(&forces, data, horizon_s);
     let prediction_fit_pct = core::array::from_fn(|k| fit_pct(&measured, &predicted, k));
     let series = ComparisonSeries {
         t_s: laid_end_to_end(samples),
@@ -138,16 +139,17 @@ pub fn laid_end_to_end(samples: &[KinematicSample]) -> Vec<f64> {
 }
 
 /// From every sample, integrates the model's translational dynamics `horizon_s`
-/// ahead with the logged attitude and motor commands, within the segment.
+/// ahead with the logged attitude and motor commands (and the neighbours as
+/// logged), within the segment.
 fn predict(
-    model: &ForceModel,
+    forces: &ModelForces,
     data: &Differentiated,
     horizon_s: f64,
 ) -> (Vec<Vector3<f64>>, Vec<Vector3<f64>>, Vec<f64>) {
     let samples = &data.samples;
     let all: Vec<usize> = (0..samples.len()).collect();
-    let pwm = effective_pwm(model, data, &all);
-    let mass = model.total_mass_kg();
+    let pwm = effective_pwm(&forces.model, data, &all);
+    let mass = forces.model.total_mass_kg();
     let times = laid_end_to_end(samples);
     // Samples left out (resting on the floor) leave holes: never predict across one.
     let max_step = 2.5 * median_dt(samples);
@@ -164,7 +166,8 @@ fn predict(
         {
             let s = &samples[j];
             let state = FlightState { position: p, velocity: v, attitude: s.attitude, body_rates: Vector3::zeros() };
-            let force = model.wrench(&state, &MotorInputs { pwm: pwm[j], battery_voltage_v: s.vbat }).force_world;
+            let motors = MotorInputs { pwm: pwm[j], battery_voltage_v: s.vbat };
+            let force = forces.force_world(&state, &motors, data.neighbours_of(s));
             let dt = samples[j + 1].t_s - s.t_s;
             v += force / mass * dt;
             p += v * dt;

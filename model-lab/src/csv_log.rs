@@ -254,7 +254,7 @@ const PLAUSIBLE_INTERVAL_S: std::ops::RangeInclusive<f64> = 1e-4..=1.0;
 /// other unit makes it plausible, the times are rescaled to it, and the
 /// warning says so; otherwise it names the fix.
 fn check_time_unit(samples: &mut [LogSample], map: &ColumnMap, correctable: bool, path: &Path) -> Option<String> {
-    let median = median_step_s(samples)?;
+    let median = median_step_s(samples.iter().map(|s| s.t_s))?;
     if PLAUSIBLE_INTERVAL_S.contains(&median) {
         return None;
     }
@@ -293,10 +293,10 @@ pub(crate) fn into_flight(path: &Path, samples: Vec<LogSample>, mut notes: Vec<S
         return Err(LogError::Empty { file: path.to_path_buf() });
     }
     let name = path.display().to_string();
-    let max_gap_s = gap_threshold_s(&samples);
+    let max_gap_s = gap_threshold_s(samples.iter().map(|s| s.t_s));
     let (segments, split_notes) = split_segments(samples, max_gap_s, &name);
     notes.extend(split_notes);
-    Ok(Flight { name, segments, notes, motors_are_thrusts: false })
+    Ok(Flight { name, segments, notes, ..Flight::default() })
 }
 
 /// `q` normalized, or why it cannot be (zero norm).
@@ -307,16 +307,18 @@ pub(crate) fn unit_quaternion(q: Quaternion<f64>) -> Result<UnitQuaternion<f64>,
     Ok(UnitQuaternion::from_quaternion(q))
 }
 
-/// The largest time step within a segment, s: [`GAP_MEDIAN_INTERVALS`] times
-/// the median forward step, and at least [`MIN_GAP_S`].
-pub fn gap_threshold_s(samples: &[LogSample]) -> f64 {
-    median_step_s(samples).map_or(MIN_GAP_S, |median| (GAP_MEDIAN_INTERVALS * median).max(MIN_GAP_S))
+/// The largest time step within a segment of samples at `times` (s, in log
+/// order), s: [`GAP_MEDIAN_INTERVALS`] times the median forward step, and at
+/// least [`MIN_GAP_S`].
+pub fn gap_threshold_s(times: impl Iterator<Item = f64>) -> f64 {
+    median_step_s(times).map_or(MIN_GAP_S, |median| (GAP_MEDIAN_INTERVALS * median).max(MIN_GAP_S))
 }
 
-/// The median forward time step between consecutive samples, s; `None`
+/// The median forward time step between consecutive `times`, s; `None`
 /// without one.
-fn median_step_s(samples: &[LogSample]) -> Option<f64> {
-    let mut steps: Vec<f64> = samples.windows(2).map(|w| w[1].t_s - w[0].t_s).filter(|dt| *dt > 0.0).collect();
+fn median_step_s(times: impl Iterator<Item = f64>) -> Option<f64> {
+    let times: Vec<f64> = times.collect();
+    let mut steps: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).filter(|dt| *dt > 0.0).collect();
     if steps.is_empty() {
         return None;
     }
@@ -587,7 +589,7 @@ mod tests {
         let flight = read(&dir, "gap.csv", &format!("{HEADER}\n{rows}")).unwrap();
         assert_eq!(flight.segments.len(), 2);
         assert!(flight.notes.iter().any(|n| n.contains("gap of 0.470 s")), "{:?}", flight.notes);
-        assert!((gap_threshold_s(&flight.segments[0].samples) - 0.05).abs() < 1e-12);
+        assert!((gap_threshold_s(flight.segments[0].samples.iter().map(|s| s.t_s)) - 0.05).abs() < 1e-12);
     }
 
     #[test]

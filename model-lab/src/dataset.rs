@@ -39,6 +39,9 @@ pub struct Flight {
     /// The log gave per-motor thrusts, N, not PWM commands, until
     /// [`Flight::thrusts_to_pwm`] converts them.
     pub motors_are_thrusts: bool,
+    /// The other vehicles of the recording, whose downwash can push this one
+    /// (none for CSV logs and recordings of one vehicle).
+    pub neighbours: Vec<crate::neighbours::NeighbourTrack>,
 }
 
 impl Flight {

@@ -14,10 +14,15 @@
 //! The same fits give the noise: the scatter of positions about their local
 //! fit estimates the position noise, and the fit's own weights turn it into
 //! the acceleration noise the differentiator passes on (the noise floor).
+//!
+//! A flight's neighbours (fleet logs, [`crate::neighbours`]) are read at
+//! each raw sample's time and averaged with the same kernel, so their
+//! downwash is evaluated from the same window as the vehicle's own forces.
 
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
 use crate::dataset::Flight;
+use crate::neighbours::{kernel_average, NeighbourSample};
 
 /// Default half-width of the differentiating window, s.
 pub const DEFAULT_HALF_WINDOW_S: f64 = 0.08;
@@ -47,6 +52,26 @@ pub struct KinematicSample {
     pub kernel: KernelRef,
     /// Logged battery voltage, V.
     pub vbat: Option<f64>,
+    /// The neighbours present over the sample's window.
+    pub neighbours: NeighbourRange,
+}
+
+/// Where a sample's neighbours live: `Differentiated::neighbour_states[start..start + len]`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct NeighbourRange {
+    /// First state.
+    pub start: u32,
+    /// How many.
+    pub len: u16,
+}
+
+/// A neighbour at one sample, averaged over the sample's window.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NeighbourState {
+    /// Which neighbour: an index into `Differentiated::neighbour_names`.
+    pub neighbour: usize,
+    /// Its kernel-averaged pose, commands and voltage.
+    pub at: NeighbourSample,
 }
 
 /// Where a sample's averaging kernel lives: raw samples
@@ -90,6 +115,27 @@ pub struct Differentiated {
     pub edge_samples_dropped: usize,
     /// Half-width of the differentiator's window, s.
     pub half_window_s: f64,
+    /// The names of every flight's neighbours (a name in several flights is one neighbour).
+    pub neighbour_names: Vec<String>,
+    /// The neighbours at each sample, see [`NeighbourRange`].
+    pub neighbour_states: Vec<NeighbourState>,
+}
+
+impl Differentiated {
+    /// The neighbours present over `sample`'s window.
+    pub fn neighbours_of(&self, sample: &KinematicSample) -> &[NeighbourState] {
+        let start = sample.neighbours.start as usize;
+        &self.neighbour_states[start..start + usize::from(sample.neighbours.len)]
+    }
+
+    /// The index of the neighbour of every flight's neighbours called `name`,
+    /// added if it is new.
+    fn neighbour_index(&mut self, name: &str) -> usize {
+        self.neighbour_names.iter().position(|n| n == name).unwrap_or_else(|| {
+            self.neighbour_names.push(name.to_string());
+            self.neighbour_names.len() - 1
+        })
+    }
 }
 
 /// Differentiates every flight with a window of +-`half_window_s` seconds.
@@ -99,9 +145,13 @@ pub fn differentiate(flights: &[Flight], half_window_s: f64) -> Differentiated {
     let mut acc_var_sum = 0.0;
     for (flight_index, flight) in flights.iter().enumerate() {
         let t0 = flight.segments.first().and_then(|s| s.samples.first()).map(|s| s.t_s).unwrap_or(0.0);
+        let neighbours: Vec<usize> = flight.neighbours.iter().map(|n| out.neighbour_index(&n.name)).collect();
         for (segment_index, segment) in flight.segments.iter().enumerate() {
             let samples = &segment.samples;
             let raw_offset = out.raw.t_s.len();
+            // Each neighbour at each raw sample of the segment.
+            let aligned: Vec<Vec<Option<NeighbourSample>>> =
+                flight.neighbours.iter().map(|n| samples.iter().map(|s| n.at(s.t_s)).collect()).collect();
             for (k, s) in samples.iter().enumerate() {
                 out.raw.t_s.push(s.t_s);
                 out.raw.pwm.push(s.pwm);
@@ -137,6 +187,16 @@ pub fn differentiate(flights: &[Flight], half_window_s: f64) -> Differentiated {
                 let window = &samples[lo..=hi];
                 let pwm = core::array::from_fn(|m| window.iter().zip(&fit.kernel).map(|(s, w)| w * s.pwm[m]).sum());
                 let kernel = KernelRef { raw_start: (raw_offset + lo) as u32, weights, len: window.len() as u16 };
+                let first_neighbour = out.neighbour_states.len();
+                for (track, &neighbour) in aligned.iter().zip(&neighbours) {
+                    if let Some(at) = kernel_average(&track[lo..=hi], &fit.kernel) {
+                        out.neighbour_states.push(NeighbourState { neighbour, at });
+                    }
+                }
+                let neighbour_range = NeighbourRange {
+                    start: first_neighbour as u32,
+                    len: (out.neighbour_states.len() - first_neighbour) as u16,
+                };
                 out.samples.push(KinematicSample {
                     flight: flight_index,
                     segment: segment_index,
@@ -145,10 +205,11 @@ pub fn differentiate(flights: &[Flight], half_window_s: f64) -> Differentiated {
                     position: centre.position,
                     velocity: fit.velocity,
                     acceleration: fit.acceleration,
-                    attitude: average_attitude(window, &fit.kernel),
+                    attitude: average_attitude(|k| window[k].attitude, &fit.kernel),
                     pwm,
                     kernel,
                     vbat: centre.vbat,
+                    neighbours: neighbour_range,
                 });
             }
         }
@@ -162,15 +223,17 @@ pub fn differentiate(flights: &[Flight], half_window_s: f64) -> Differentiated {
     out
 }
 
-/// The kernel-weighted mean attitude of a window (sign-aligned quaternion average).
-fn average_attitude(window: &[crate::dataset::LogSample], kernel: &[f64]) -> UnitQuaternion<f64> {
-    let reference = window[window.len() / 2].attitude.into_inner();
-    let sum = window.iter().zip(kernel).fold(nalgebra::Quaternion::new(0.0, 0.0, 0.0, 0.0), |acc, (s, w)| {
-        let q = s.attitude.into_inner();
+/// The `kernel`-weighted mean of the attitudes `attitude(k)` of a window's
+/// samples `k` (sign-aligned quaternion average).
+pub(crate) fn average_attitude(attitude: impl Fn(usize) -> UnitQuaternion<f64>, kernel: &[f64]) -> UnitQuaternion<f64> {
+    let middle = attitude(kernel.len() / 2);
+    let reference = middle.into_inner();
+    let sum = kernel.iter().enumerate().fold(nalgebra::Quaternion::new(0.0, 0.0, 0.0, 0.0), |acc, (k, w)| {
+        let q = attitude(k).into_inner();
         let aligned = if q.dot(&reference) < 0.0 { -q } else { q };
         acc + aligned * *w
     });
-    UnitQuaternion::try_new(sum, 1e-12).unwrap_or(window[window.len() / 2].attitude)
+    UnitQuaternion::try_new(sum, 1e-12).unwrap_or(middle)
 }
 
 /// p(tau) = a + b tau + c tau^2 fitted to one window.

@@ -7,14 +7,19 @@
 use nalgebra::Vector3;
 use serde::Serialize;
 use serde_json::{Map, Value};
+use sim_plant::effects::Downwash;
 
-use crate::candidates::{effect_name, library, Candidate, DataTraits};
+use crate::candidates::{
+    candidate_name, library, Candidate, DataTraits, NeighbourTraits, MAX_RELATIVE_ERROR, WAKE_RADII,
+};
 use crate::derivatives::Differentiated;
 use crate::equivalence;
 use crate::evaluate::{residuals_at, thin};
 use crate::fit::least_squares;
 use crate::folds::{assign_folds, Fold};
 use crate::model_file::Model;
+use crate::model_forces::{ModelForces, Trial};
+use crate::neighbours::Neighbour;
 use crate::regions::{find_regions, BinnedFeature, Region};
 use crate::stats::{autocorrelation, effective_n};
 
@@ -73,9 +78,12 @@ pub struct Ranked {
     pub effect: &'static str,
     /// Form, or null.
     pub form: Option<&'static str>,
+    /// The neighbour whose downwash it is, or null.
+    pub neighbour: Option<String>,
     /// Parameters fitted on all data, as the effect's TOML keys.
     pub params: Map<String, Value>,
-    /// One standard error of each parameter (autocorrelation-inflated).
+    /// One standard error of each fitted parameter (autocorrelation-inflated);
+    /// a parameter of `params` without one was fixed, not fitted.
     pub param_uncertainty: Map<String, Value>,
     /// Held-out force RMSE of the model as it is, N.
     pub heldout_rmse_before: f64,
@@ -93,22 +101,23 @@ pub struct Ranked {
     pub at_limit: Vec<String>,
     /// Whether it reduces held-out error beyond noise with plausible parameters.
     pub significant: bool,
-    /// The effect as fitted on all data (`None` if its parameters make none).
+    /// The effect as fitted on all data, with its neighbour (`None` if its
+    /// parameters make none).
     #[serde(skip)]
-    pub fitted: Option<sim_plant::effects::Effect>,
+    pub fitted: Option<Trial>,
 }
 
 impl Ranked {
-    /// `effect/form` or `effect`.
+    /// `effect/form`, `effect` or `downwash from cf1`.
     pub fn name(&self) -> String {
-        effect_name(self.effect, self.form)
+        candidate_name(self.effect, self.form, self.neighbour.as_deref())
     }
 }
 
 impl Skipped {
-    /// `effect/form` or `effect`.
+    /// `effect/form`, `effect` or `downwash from cf1`.
     pub fn name(&self) -> String {
-        effect_name(self.effect, self.form)
+        candidate_name(self.effect, self.form, self.neighbour.as_deref())
     }
 }
 
@@ -119,6 +128,8 @@ pub struct Skipped {
     pub effect: &'static str,
     /// Form, or null.
     pub form: Option<&'static str>,
+    /// The neighbour whose downwash it would be, or null.
+    pub neighbour: Option<String>,
     /// Why.
     pub reason: String,
 }
@@ -164,7 +175,7 @@ pub type Progress<'a> = &'a (dyn Fn(usize, usize) + Sync);
 /// Diagnoses `model` against the differentiated flights `data`.
 pub fn diagnose(model: &Model, data: &Differentiated, options: &DiagnoseOptions, progress: Progress) -> Diagnosis {
     let samples = &data.samples;
-    let base = model.force_model_with(&[]);
+    let base = ModelForces::of(model);
     let all: Vec<usize> = (0..samples.len()).collect();
     let base_residuals = residuals_at(&base, data, &all);
     let weight = model.vehicle.weight_n();
@@ -173,7 +184,7 @@ pub fn diagnose(model: &Model, data: &Differentiated, options: &DiagnoseOptions,
     let traits = data_traits(model, data);
     let present: Vec<(&str, Option<&str>)> = model.effects.iter().map(|e| (e.id(), e.form())).collect();
     let (fitted, skipped): (Vec<Candidate>, Vec<Candidate>) =
-        library(&traits, &present).into_iter().partition(|c| c.skipped.is_none());
+        library(&traits, &neighbour_traits(data), &present).into_iter().partition(|c| c.skipped.is_none());
     let (folds, validation) = assign_folds(data, options.max_folds);
     let blocks: Vec<(usize, i64)> =
         samples.iter().map(|s| (s.flight, (s.time_in_flight_s / options.block_s).floor() as i64)).collect();
@@ -214,7 +225,12 @@ pub fn diagnose(model: &Model, data: &Differentiated, options: &DiagnoseOptions,
         ranking,
         skipped: skipped
             .into_iter()
-            .map(|c| Skipped { effect: c.effect, form: c.form, reason: c.skipped.unwrap_or_default() })
+            .map(|c| Skipped {
+                effect: c.effect,
+                form: c.form,
+                neighbour: c.neighbour.map(|n| n.name),
+                reason: c.skipped.unwrap_or_default(),
+            })
             .collect(),
         heldout_rmse_before,
         noise_floor_rmse_n: noise_floor,
@@ -248,10 +264,10 @@ impl ScoreContext<'_> {
         let train = thin(indices, self.options.max_fit_samples);
         let residual_fn = |theta: &[f64], out: &mut Vec<f64>| {
             out.clear();
-            match candidate.effect(theta) {
-                Some(effect) => {
-                    let model = self.model.force_model_trying(effect);
-                    out.extend(residuals_at(&model, self.data, &train).iter().flat_map(|r| [r.x, r.y, r.z]));
+            match candidate.trial(theta) {
+                Some(trial) => {
+                    let forces = ModelForces::trying(self.model, &trial);
+                    out.extend(residuals_at(&forces, self.data, &train).iter().flat_map(|r| [r.x, r.y, r.z]));
                 }
                 None => out.resize(train.len() * 3, 1e6),
             }
@@ -263,14 +279,42 @@ impl ScoreContext<'_> {
         (fit.params, fit.standard_errors, rho)
     }
 
+    /// `candidate` with each parameter that has a fallback fixed at it where
+    /// the fit on all data cannot determine it: its standard error (inflated)
+    /// above [`MAX_RELATIVE_ERROR`] of its value, or none.
+    fn determined(&self, candidate: &Candidate) -> Candidate {
+        if candidate.params.iter().all(|p| p.fallback.is_none()) {
+            return candidate.clone();
+        }
+        let all: Vec<usize> = (0..self.data.samples.len()).collect();
+        let (theta, errors, rho) = self.fit(candidate, &all);
+        let errors = self.inflated(errors, rho, theta.len());
+        let undetermined: Vec<usize> = (0..theta.len())
+            .filter(|&i| {
+                let determined = errors[i] <= MAX_RELATIVE_ERROR * theta[i].abs(); // false for NaN
+                candidate.params[i].fallback.is_some() && !determined
+            })
+            .collect();
+        candidate.fixing(&undetermined)
+    }
+
+    /// Standard errors inflated for the autocorrelation `rho` of the fit's
+    /// residuals (NaN for each of `n` parameters when the fit had none).
+    fn inflated(&self, errors: Option<Vec<f64>>, rho: f64, n: usize) -> Vec<f64> {
+        let fitted = self.options.max_fit_samples.min(self.data.samples.len());
+        let inflation = (fitted as f64 / effective_n(fitted, rho)).sqrt();
+        errors.map(|e| e.iter().map(|v| v * inflation).collect()).unwrap_or_else(|| vec![f64::NAN; n])
+    }
+
     fn score(&self, candidate: &Candidate, tick: &dyn Fn()) -> Ranked {
+        let candidate = &self.determined(candidate);
         let samples = &self.data.samples;
         let (mut scored, mut after_sq) = (Vec::new(), Vec::new());
         for fold in self.folds {
             let (theta, _, _) = self.fit(candidate, &fold.training);
             let heldout = thin(&fold.heldout, self.options.max_heldout_samples);
-            let residuals = match candidate.effect(&theta) {
-                Some(effect) => residuals_at(&self.model.force_model_trying(effect), self.data, &heldout),
+            let residuals = match candidate.trial(&theta) {
+                Some(trial) => residuals_at(&ModelForces::trying(self.model, &trial), self.data, &heldout),
                 None => heldout.iter().map(|&i| self.base_residuals[i]).collect(),
             };
             after_sq.extend(residuals.iter().map(|r| r.norm_squared()));
@@ -287,11 +331,7 @@ impl ScoreContext<'_> {
         let after = (after_sq.iter().sum::<f64>() / n).sqrt();
         let reduction_pct = if before > 0.0 { 100.0 * (1.0 - after / before) } else { 0.0 };
         let z = blocked_improvement_z(&blocks, &before_sq, &after_sq);
-        let inflation = (self.options.max_fit_samples.min(samples.len()) as f64
-            / effective_n(self.options.max_fit_samples.min(samples.len()), rho))
-        .sqrt();
-        let uncertainty: Vec<f64> =
-            errors.map(|e| e.iter().map(|v| v * inflation).collect()).unwrap_or_else(|| vec![f64::NAN; theta.len()]);
+        let uncertainty = self.inflated(errors, rho, theta.len());
         // Parameters on an implausible edge of the search box, and ones an
         // effect file would refuse (a thrust curve falling with voltage, say).
         let mut at_limit = candidate.at_implausible_edge(&theta);
@@ -305,8 +345,9 @@ impl ScoreContext<'_> {
         Ranked {
             effect: candidate.effect,
             form: candidate.form,
+            neighbour: candidate.neighbour.as_ref().map(|n| n.name.clone()),
             params: candidate.params_json(&theta),
-            param_uncertainty: candidate.params_json(&uncertainty),
+            param_uncertainty: candidate.fitted_json(&uncertainty),
             heldout_rmse_before: before,
             heldout_rmse_after: after,
             reduction_pct,
@@ -314,7 +355,7 @@ impl ScoreContext<'_> {
             significance_z: z,
             at_limit,
             significant,
-            fitted: candidate.effect(&theta),
+            fitted: candidate.trial(&theta),
         }
     }
 }
@@ -365,8 +406,38 @@ fn data_traits(model: &Model, data: &Differentiated) -> DataTraits {
     }
 }
 
+/// What the data offers about each neighbour: at how many samples it flew
+/// above the vehicle within [`WAKE_RADII`] radii of the wake's axis, the
+/// wake as the round jet's ([`Downwash::with_coefficient`]) and its radius
+/// read off the law itself (the push there against the push on the axis at
+/// the same height).
+fn neighbour_traits(data: &Differentiated) -> Vec<NeighbourTraits> {
+    let wake = Downwash::with_coefficient(1.0);
+    let in_wake = |receiver: &Vector3<f64>, source: &Vector3<f64>| {
+        let on_axis = Vector3::new(source.x, source.y, receiver.z);
+        let (push, axis_push) =
+            (wake.force_world(receiver, source, 1.0, 1.0).z, wake.force_world(&on_axis, source, 1.0, 1.0).z);
+        axis_push < 0.0 && push <= axis_push * (-WAKE_RADII * WAKE_RADII).exp()
+    };
+    let mut counts = vec![0usize; data.neighbour_names.len()];
+    for s in &data.samples {
+        for n in data.neighbours_of(s).iter().filter(|n| in_wake(&s.position, &n.at.position)) {
+            counts[n.neighbour] += 1;
+        }
+    }
+    data.neighbour_names
+        .iter()
+        .zip(counts)
+        .enumerate()
+        .map(|(index, (name, samples_in_wake))| NeighbourTraits {
+            neighbour: Neighbour { index, name: name.clone() },
+            samples_in_wake,
+        })
+        .collect()
+}
+
 /// The base model's residuals at [`equivalence::compared_samples`].
-fn base_residuals_all(data: &Differentiated, base: &sim_plant::forces::ForceModel) -> (Vec<usize>, Vec<Vector3<f64>>) {
+fn base_residuals_all(data: &Differentiated, base: &ModelForces) -> (Vec<usize>, Vec<Vector3<f64>>) {
     let indices = equivalence::compared_samples(data);
     let residuals = residuals_at(base, data, &indices);
     (indices, residuals)
@@ -391,9 +462,9 @@ fn name_the_simplest_equivalent(
     noise_floor_n: f64,
 ) -> Equivalents {
     let Some(best) = ranking.iter().position(|r| r.significant) else { return Equivalents::default() };
-    let correction = |r: &Ranked| r.fitted.map(|e| equivalence::correction(model, data, e, base, indices));
+    let correction = |r: &Ranked| r.fitted.map(|t| equivalence::correction(model, data, &t, base, indices));
     let Some(best_correction) = correction(&ranking[best]) else { return Equivalents::default() };
-    let flat = |r: &Ranked| r.fitted.and_then(|e| equivalence::ground_effect_as_thrust_scale(&e, model, data));
+    let flat = |r: &Ranked| r.fitted.and_then(|t| equivalence::ground_effect_as_thrust_scale(&t.effect, model, data));
     // A ground effect that does not fade with height and a vehicle-level error are one thrust scale.
     let one_scale = |a: &Ranked, b: &Ranked| {
         (flat(a).is_some() && equivalence::is_vehicle_level(b.effect))
@@ -580,6 +651,7 @@ fn what_to_fly(effect: &str) -> &'static str {
         "drag" => "faster horizontal flight, back and forth",
         "battery-sag" => "a longer flight that drains the battery",
         "motor-lag" => "quick thrust steps (short climbs and stops)",
+        "downwash" => "longer hovers under the neighbour, at a few heights below it",
         _ => "hovers and vertical accelerations at several thrusts, and weigh the vehicle",
     }
 }
@@ -619,6 +691,7 @@ mod tests {
         Ranked {
             effect: "ground-effect",
             form: Some("linear"),
+            neighbour: None,
             params: Map::new(),
             param_uncertainty: Map::new(),
             heldout_rmse_before: before,

@@ -39,6 +39,10 @@ pub struct RankedCandidate {
     pub effect: String,
     /// The form, for effects with several.
     pub form: Option<String>,
+    /// The neighbour a downwash was fitted to (the model file keeps only the
+    /// effect: it is the vehicle's; the neighbours belong to each flight).
+    #[serde(default)]
+    pub neighbour: Option<String>,
     /// The fitted parameters, keyed exactly as in model files.
     pub params: serde_json::Map<String, serde_json::Value>,
     /// Held-out force RMSE without the candidate, N.
@@ -47,6 +51,13 @@ pub struct RankedCandidate {
     pub heldout_rmse_after: f64,
     /// Held-out error reduction, %.
     pub reduction_pct: f64,
+}
+
+impl RankedCandidate {
+    /// `effect/form`, `effect` or `downwash from cf1`.
+    pub fn name(&self) -> String {
+        crate::candidates::candidate_name(&self.effect, self.form.as_deref(), self.neighbour.as_deref())
+    }
 }
 
 impl Diagnosis {
@@ -181,11 +192,7 @@ pub fn add_from_diagnosis(
 ) -> Result<AddOutcome, EditError> {
     let diagnosis = Diagnosis::load(diagnosis_path)?;
     let (index, candidate) = diagnosis.candidate(effect, form).ok_or_else(|| {
-        let ranked: Vec<String> = diagnosis
-            .ranking
-            .iter()
-            .map(|c| c.form.as_ref().map_or_else(|| c.effect.clone(), |f| format!("{}/{f}", c.effect)))
-            .collect();
+        let ranked: Vec<String> = diagnosis.ranking.iter().map(RankedCandidate::name).collect();
         let wanted = crate::candidates::effect_name(effect, form);
         EditError::Diagnosis {
             file: diagnosis_path.to_path_buf(),
@@ -196,8 +203,9 @@ pub fn add_from_diagnosis(
     let before_text = std::fs::read_to_string(model_path).map_err(FileIoError::read(model_path))?;
     let before = Model::from_toml(&before_text, model_path)?;
     let comment = format!(
-        "added by `flightstack model add` from {}: held-out force RMSE {:.5} -> {:.5} N ({:.1} % less)",
+        "added by `flightstack model add` from {} ({}): held-out force RMSE {:.5} -> {:.5} N ({:.1} % less)",
         diagnosis_path.display(),
+        candidate.name(),
         candidate.heldout_rmse_before,
         candidate.heldout_rmse_after,
         candidate.reduction_pct
@@ -413,12 +421,17 @@ mod tests {
         assert_eq!(std::fs::read_to_string(&path).unwrap(), before);
     }
 
+    /// A scratch directory `name` with [`MODEL`] in `m.toml` and `diagnosis` in `d.json`.
+    fn model_and_diagnosis(name: &str, diagnosis: &str) -> (TestDir, PathBuf, PathBuf) {
+        let dir = TestDir::new(name);
+        let (model, diagnosis) = (dir.write("m.toml", MODEL), dir.write("d.json", diagnosis));
+        (dir, model, diagnosis)
+    }
+
     #[test]
     fn add_from_a_diagnosis_writes_the_fit_and_two_history_versions() {
-        let dir = TestDir::new("edit-diagnosis");
-        let path = dir.write("m.toml", MODEL);
-        let diagnosis = dir.write(
-            "d.json",
+        let (_dir, path, diagnosis) = model_and_diagnosis(
+            "edit-diagnosis",
             r#"{"verdict": "missing-effect", "heldout_rmse_before": 0.02, "noise_floor_rmse_n": 0.003,
                "ranking": [{"effect": "ground-effect", "form": "linear", "params": {"slope": -0.06231234567,
                "intercept": 1.19}, "param_uncertainty": {}, "heldout_rmse_before": 0.02,
@@ -441,5 +454,26 @@ mod tests {
         let err = add_from_diagnosis(&path, &diagnosis, "motor-lag", None).unwrap_err().to_string();
         assert!(err.contains("no ranked candidate motor-lag (ranked: ground-effect/linear, drag/linear)"), "{err}");
         assert_eq!(std::fs::read_to_string(&path).unwrap(), text);
+    }
+
+    #[test]
+    fn a_downwash_fitted_to_a_neighbour_is_written_as_the_vehicles_effect() {
+        let (_dir, path, diagnosis) = model_and_diagnosis(
+            "edit-downwash",
+            r#"{"verdict": "missing-effect", "heldout_rmse_before": 0.01, "noise_floor_rmse_n": 0.002,
+               "ranking": [{"effect": "downwash", "form": null, "neighbour": "cf1",
+               "params": {"coefficient": 0.4987, "spread": 0.15, "core_radius_m": 0.05},
+               "heldout_rmse_before": 0.01, "heldout_rmse_after": 0.0025, "reduction_pct": 75.0}]}"#,
+        );
+        let outcome = add_from_diagnosis(&path, &diagnosis, "downwash", None).unwrap();
+        assert_eq!((outcome.added.as_str(), outcome.warning), ("downwash", None));
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert!(text.contains("(downwash from cf1)"), "the comment names the neighbour: {text}");
+        assert!(
+            text.contains("id = \"downwash\"\ncoefficient = 0.4987\ncore_radius_m = 0.05\nspread = 0.15\n"),
+            "{text}"
+        );
+        assert!(!text.contains("neighbour ="), "the neighbour belongs to the flight: {text}");
+        assert_eq!(outcome.model.effects, [Effect::Downwash(sim_plant::effects::Downwash::with_coefficient(0.4987))]);
     }
 }

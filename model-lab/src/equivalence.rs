@@ -13,6 +13,7 @@ use sim_plant::effects::Effect;
 use crate::derivatives::Differentiated;
 use crate::evaluate::{residuals_at, thin};
 use crate::model_file::Model;
+use crate::model_forces::{ModelForces, Trial};
 
 /// Corrections correlated above this are the same explanation.
 pub const MIN_CORRELATION: f64 = 0.95;
@@ -35,15 +36,15 @@ pub fn compared_samples(data: &Differentiated) -> Vec<usize> {
 }
 
 /// The force a candidate adds at `indices`, N, as a flat x, y, z series: the
-/// base model's residual less the residual with the candidate's `effect`.
+/// base model's residual less the residual with the candidate's `trial`.
 pub fn correction(
     model: &Model,
     data: &Differentiated,
-    effect: Effect,
+    trial: &Trial,
     base: &[Vector3<f64>],
     indices: &[usize],
 ) -> Vec<f64> {
-    let with = residuals_at(&model.force_model_trying(effect), data, indices);
+    let with = residuals_at(&ModelForces::trying(model, trial), data, indices);
     base.iter().zip(with).flat_map(|(b, w)| [b.x - w.x, b.y - w.y, b.z - w.z]).collect()
 }
 

@@ -3,22 +3,24 @@
 //! consecutive sample even when only some are scored).
 
 use nalgebra::Vector3;
-use sim_plant::forces::{ForceModel, MotorInputs};
+use sim_plant::forces::MotorInputs;
 
 use crate::derivatives::Differentiated;
+use crate::model_forces::ModelForces;
 use crate::residual::{effective_pwm, flight_state};
 
-/// m a - F_model at `indices` of `data.samples`, N.
-pub fn residuals_at(model: &ForceModel, data: &Differentiated, indices: &[usize]) -> Vec<Vector3<f64>> {
-    let pwm = effective_pwm(model, data, indices);
-    let mass = model.total_mass_kg();
+/// m a - F_model at `indices` of `data.samples` (the neighbours' downwash
+/// included, as `forces` counts it), N.
+pub fn residuals_at(forces: &ModelForces, data: &Differentiated, indices: &[usize]) -> Vec<Vector3<f64>> {
+    let pwm = effective_pwm(&forces.model, data, indices);
+    let mass = forces.model.total_mass_kg();
     indices
         .iter()
         .zip(pwm)
         .map(|(&i, pwm)| {
             let s = &data.samples[i];
-            let wrench = model.wrench(&flight_state(s), &MotorInputs { pwm, battery_voltage_v: s.vbat });
-            s.acceleration * mass - wrench.force_world
+            let motors = MotorInputs { pwm, battery_voltage_v: s.vbat };
+            s.acceleration * mass - forces.force_world(&flight_state(s), &motors, data.neighbours_of(s))
         })
         .collect()
 }

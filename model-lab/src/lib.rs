@@ -1,7 +1,8 @@
 //! The model lab: compare a vehicle model with measured flights, see where
 //! it fails, learn which physical effect is missing, add it and watch the
-//! error fall. Every force it evaluates comes from `sim_plant::forces`, the
-//! same code the simulator integrates.
+//! error fall. Every force it evaluates comes from `sim_plant::forces` and,
+//! for a neighbour's downwash in fleet logs, `sim_plant::effects`: the same
+//! code the simulator integrates.
 
 pub mod candidates;
 pub mod column_map;
@@ -22,6 +23,8 @@ pub mod header_names;
 pub mod history;
 pub mod mcap_log;
 pub mod model_file;
+pub mod model_forces;
+pub mod neighbours;
 pub mod plots;
 pub mod regions;
 pub mod report;

@@ -1,90 +1,109 @@
 //! MCAP recordings as flights: flightstack's (written by the recorder
-//! process or by `flightstack sim record --format mcap`) and ros2 bags
-//! ([`crate::ros2_messages`]), compressed (zstd, lz4) or not.
+//! process or by `flightstack sim record --format mcap`, one vehicle or a
+//! fleet) and ros2 bags ([`crate::ros2_messages`]), compressed (zstd, lz4)
+//! or not.
 //!
 //! A recording holds one JSON message per bus sample on topics
-//! `/<vehicle>/<stream>`. The lab reads two streams of one vehicle:
-//! `pose` (motion capture: time, position, attitude) gives the samples, and
-//! `vehicle-telemetry` (motor PWM commands, battery voltage) is paired with
-//! each pose as the newest telemetry stamped at or before it (the commands
-//! the vehicle was holding). A pose without tracking, or whose newest
-//! telemetry is older than [`MAX_TELEMETRY_AGE_S`], is left out and counted
-//! in the flight's notes; the rest is split into segments at gaps as CSV
-//! logs are ([`crate::csv_log`]).
+//! `/<vehicle>/<stream>`. The lab reads two streams of the vehicle asked
+//! for (or of the only one): `pose` (motion capture: time, position,
+//! attitude) gives the samples, and `vehicle-telemetry` (motor PWM commands,
+//! battery voltage) is paired with each pose as the newest telemetry stamped
+//! at or before it (the commands the vehicle was holding). A pose without
+//! tracking, or whose newest telemetry is older than [`MAX_TELEMETRY_AGE_S`],
+//! is left out and counted in the flight's notes; the rest is split into
+//! segments at gaps as CSV logs are ([`crate::csv_log`]).
+//!
+//! Every other vehicle of the recording is a neighbour of the flight
+//! ([`crate::neighbours`]): its tracked poses, each with the telemetry held
+//! then (or without motor commands when none is, and its thrust is then
+//! taken as its weight).
 
 use crate::file_io::FileIoError;
-use std::collections::BTreeSet;
+use std::collections::BTreeMap;
 use std::path::Path;
 
 use ipc_types::{Pose, Stream, VehicleTelemetry};
-use nalgebra::{Quaternion, Vector3};
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 use crate::csv_log::{into_flight, unit_quaternion, LogError};
 use crate::dataset::{Flight, LogSample};
+use crate::neighbours::{NeighbourSample, NeighbourTrack};
 use crate::ros2_messages;
 
 /// A pose whose newest telemetry is older than this is left out, s.
 pub const MAX_TELEMETRY_AGE_S: f64 = 0.1;
 
-/// The messages of one recording the lab uses, in file order, with their indices.
+/// The messages of one vehicle the lab uses, in file order, with their indices and topics.
 #[derive(Default)]
-struct Streams {
-    vehicles: BTreeSet<String>,
+struct VehicleStreams {
     poses: Vec<(usize, String, Pose)>,
     telemetry: Vec<VehicleTelemetry>,
 }
 
-/// Reads one flight from a flightstack MCAP recording of a single vehicle.
-pub fn read_mcap_log(path: &Path) -> Result<Flight, LogError> {
+/// A pose read: time (s), position (m) and attitude.
+struct PoseReading {
+    t_s: f64,
+    position: Vector3<f64>,
+    attitude: UnitQuaternion<f64>,
+}
+
+/// Reads the flight of `vehicle` (or of the recording's only vehicle, when
+/// `None`) from a flightstack MCAP recording, with every other vehicle of it
+/// as a neighbour.
+pub fn read_mcap_log(path: &Path, vehicle: Option<&str>) -> Result<Flight, LogError> {
     let bytes = std::fs::read(path).map_err(FileIoError::read(path))?;
-    let streams = read_streams(path, &bytes)?;
-    if streams.vehicles.len() > 1 {
-        let names: Vec<&str> = streams.vehicles.iter().map(String::as_str).collect();
-        let reason = format!("holds several vehicles ({}); the lab reads one vehicle per file", names.join(", "));
-        return Err(LogError::Recording { file: path.to_path_buf(), reason });
+    let mut streams = read_streams(path, &bytes)?;
+    let recording_error = |reason: String| LogError::Recording { file: path.to_path_buf(), reason };
+    let names = || streams.keys().map(String::as_str).collect::<Vec<_>>().join(", ");
+    let name = match vehicle {
+        Some(name) if streams.contains_key(name) => name.to_string(),
+        Some(name) => return Err(recording_error(format!("has no vehicle `{name}` (it holds {})", names()))),
+        None if streams.len() > 1 => {
+            return Err(recording_error(format!(
+                "holds several vehicles ({}): name the one to read (`--vehicle`); the others are its neighbours",
+                names()
+            )))
+        }
+        None => streams.keys().next().cloned().unwrap_or_default(),
+    };
+    let own = streams.remove(&name).unwrap_or_default();
+    if own.telemetry.is_empty() && !own.poses.is_empty() {
+        let reason = format!("has poses of {name} but no vehicle-telemetry messages, so no motor commands");
+        return Err(recording_error(reason));
     }
-    if streams.telemetry.is_empty() && !streams.poses.is_empty() {
-        let reason = "has poses but no vehicle-telemetry messages, so no motor commands".to_string();
-        return Err(LogError::Recording { file: path.to_path_buf(), reason });
+    let (mut flight_notes, mut neighbours) = (Vec::new(), Vec::new());
+    for (neighbour, others) in streams {
+        let (track, note) = neighbour_track(path, &neighbour, others)?;
+        flight_notes.extend(note);
+        neighbours.push(track);
     }
-    let mut telemetry = streams.telemetry;
-    telemetry.sort_by_key(|t| t.header.timestamp_ns);
+    let mut flight = own_flight(path, own)?;
+    flight.notes.extend(flight_notes);
+    flight.neighbours = neighbours;
+    Ok(flight)
+}
+
+/// The flight of the vehicle read: its tracked poses with the telemetry held then.
+fn own_flight(path: &Path, streams: VehicleStreams) -> Result<Flight, LogError> {
+    let telemetry = sorted(streams.telemetry);
     let (mut untracked, mut stale) = (0usize, 0usize);
     let mut samples = Vec::with_capacity(streams.poses.len());
     for (index, topic, pose) in &streams.poses {
-        let bad = |reason: String| LogError::Message {
-            file: path.to_path_buf(),
-            index: *index,
-            topic: topic.clone(),
-            reason,
-        };
         if pose.tracking_valid == 0 {
             untracked += 1;
             continue;
         }
-        let stamp = pose.header.timestamp_ns;
-        let held = telemetry.partition_point(|t| t.header.timestamp_ns <= stamp);
-        let Some(vehicle) = held.checked_sub(1).map(|i| &telemetry[i]) else {
+        let Some(vehicle) = held(&telemetry, pose) else {
             stale += 1;
             continue;
         };
-        if (stamp - vehicle.header.timestamp_ns) as f64 * 1e-9 > MAX_TELEMETRY_AGE_S {
-            stale += 1;
-            continue;
-        }
-        if let Some(field) = non_finite(pose) {
-            return Err(bad(format!("{field} is not finite")));
-        }
-        let [w, x, y, z] = pose.orientation_wxyz;
-        let attitude =
-            unit_quaternion(Quaternion::new(w, x, y, z)).map_err(|r| bad(format!("orientation_wxyz: {r}")))?;
-        let vbat = f64::from(vehicle.battery_v);
+        let reading = read_pose(path, *index, topic, pose)?;
         samples.push(LogSample {
-            t_s: stamp as f64 * 1e-9,
-            position: Vector3::from(pose.position_m),
-            attitude,
+            t_s: reading.t_s,
+            position: reading.position,
+            attitude: reading.attitude,
             pwm: vehicle.motor_pwm.map(f64::from),
-            vbat: (vbat.is_finite() && vbat > 0.0).then_some(vbat),
+            vbat: battery_v(vehicle),
         });
     }
     let name = path.display();
@@ -100,6 +119,67 @@ pub fn read_mcap_log(path: &Path) -> Result<Flight, LogError> {
     into_flight(path, samples, notes)
 }
 
+/// Neighbour `name`'s track: its tracked poses, each with the motor commands
+/// and voltage held then when its telemetry has them; a note when some have not.
+fn neighbour_track(
+    path: &Path,
+    name: &str,
+    streams: VehicleStreams,
+) -> Result<(NeighbourTrack, Option<String>), LogError> {
+    let telemetry = sorted(streams.telemetry);
+    let mut samples = Vec::with_capacity(streams.poses.len());
+    for (index, topic, pose) in streams.poses.iter().filter(|(_, _, p)| p.tracking_valid != 0) {
+        let reading = read_pose(path, *index, topic, pose)?;
+        let vehicle = held(&telemetry, pose);
+        samples.push(NeighbourSample {
+            t_s: reading.t_s,
+            position: reading.position,
+            attitude: reading.attitude,
+            pwm: vehicle.map(|v| v.motor_pwm.map(f64::from)),
+            vbat: vehicle.and_then(battery_v),
+        });
+    }
+    let weight_only = samples.iter().filter(|s| s.pwm.is_none()).count();
+    let note = (weight_only > 0).then(|| {
+        format!(
+            "{}: {weight_only} pose(s) of neighbour {name} have no vehicle telemetry in the {MAX_TELEMETRY_AGE_S} s \
+             before them: its thrust there is taken as its weight",
+            path.display()
+        )
+    });
+    Ok((NeighbourTrack::new(name, samples), note))
+}
+
+fn sorted(mut telemetry: Vec<VehicleTelemetry>) -> Vec<VehicleTelemetry> {
+    telemetry.sort_by_key(|t| t.header.timestamp_ns);
+    telemetry
+}
+
+/// The newest of `telemetry` (sorted by time) stamped at or before `pose`,
+/// if it is at most [`MAX_TELEMETRY_AGE_S`] older.
+fn held<'a>(telemetry: &'a [VehicleTelemetry], pose: &Pose) -> Option<&'a VehicleTelemetry> {
+    let stamp = pose.header.timestamp_ns;
+    let newest = &telemetry[telemetry.partition_point(|t| t.header.timestamp_ns <= stamp).checked_sub(1)?];
+    ((stamp - newest.header.timestamp_ns) as f64 * 1e-9 <= MAX_TELEMETRY_AGE_S).then_some(newest)
+}
+
+fn battery_v(telemetry: &VehicleTelemetry) -> Option<f64> {
+    let vbat = f64::from(telemetry.battery_v);
+    (vbat.is_finite() && vbat > 0.0).then_some(vbat)
+}
+
+/// The time, position and attitude of message `index`'s `pose` on `topic`;
+/// a non-finite field or a zero quaternion is an error naming the message.
+fn read_pose(path: &Path, index: usize, topic: &str, pose: &Pose) -> Result<PoseReading, LogError> {
+    let bad = |reason: String| LogError::Message { file: path.to_path_buf(), index, topic: topic.to_string(), reason };
+    if let Some(field) = non_finite(pose) {
+        return Err(bad(format!("{field} is not finite")));
+    }
+    let [w, x, y, z] = pose.orientation_wxyz;
+    let attitude = unit_quaternion(Quaternion::new(w, x, y, z)).map_err(|r| bad(format!("orientation_wxyz: {r}")))?;
+    Ok(PoseReading { t_s: pose.header.timestamp_ns as f64 * 1e-9, position: Vector3::from(pose.position_m), attitude })
+}
+
 /// The first non-finite field of `pose`, by name.
 fn non_finite(pose: &Pose) -> Option<&'static str> {
     if pose.position_m.iter().any(|v| !v.is_finite()) {
@@ -111,12 +191,13 @@ fn non_finite(pose: &Pose) -> Option<&'static str> {
     }
 }
 
-fn read_streams(path: &Path, bytes: &[u8]) -> Result<Streams, LogError> {
+/// Every vehicle's poses and telemetry in the recording, by vehicle name.
+fn read_streams(path: &Path, bytes: &[u8]) -> Result<BTreeMap<String, VehicleStreams>, LogError> {
     let unreadable = |e: mcap::McapError| LogError::Recording {
         file: path.to_path_buf(),
         reason: format!("not a readable MCAP recording: {e}"),
     };
-    let mut streams = Streams::default();
+    let mut streams = BTreeMap::new();
     for (index, message) in mcap::MessageStream::new(bytes).map_err(unreadable)?.enumerate() {
         let message = message.map_err(unreadable)?;
         let topic = &message.channel.topic;
@@ -132,40 +213,42 @@ fn read_streams(path: &Path, bytes: &[u8]) -> Result<Streams, LogError> {
             reason: format!("not a {suffix} sample: {e}"),
         };
         if suffix == Stream::Pose.suffix() {
-            streams.poses.push((index, topic.clone(), serde_json::from_slice(&message.data).map_err(bad)?));
+            let pose = serde_json::from_slice(&message.data).map_err(bad)?;
+            of(&mut streams, vehicle).poses.push((index, topic.clone(), pose));
         } else if suffix == Stream::VehicleTelemetry.suffix() {
-            streams.telemetry.push(serde_json::from_slice(&message.data).map_err(bad)?);
-        } else {
-            continue;
+            of(&mut streams, vehicle).telemetry.push(serde_json::from_slice(&message.data).map_err(bad)?);
         }
-        streams.vehicles.insert(vehicle.to_string());
     }
     Ok(streams)
+}
+
+/// `vehicle`'s streams, new ones empty.
+fn of<'a>(streams: &'a mut BTreeMap<String, VehicleStreams>, vehicle: &str) -> &'a mut VehicleStreams {
+    streams.entry(vehicle.to_string()).or_default()
 }
 
 /// Books a ros2 bag's message: a pose or a Crazyswarm2 log block (see
 /// [`crate::ros2_messages`]); other messages are skipped. The vehicle is the
 /// topic's first name (`/cf1/pose`: `cf1`).
 fn read_ros2_message(
-    streams: &mut Streams,
+    streams: &mut BTreeMap<String, VehicleStreams>,
     path: &Path,
     index: usize,
     message: &mcap::Message,
 ) -> Result<(), LogError> {
     let topic = &message.channel.topic;
     let bad = |reason: String| LogError::Message { file: path.to_path_buf(), index, topic: topic.clone(), reason };
+    let vehicle = topic.trim_start_matches('/').split('/').next().unwrap_or_default();
     match message.channel.schema.as_ref().map(|s| s.name.as_str()) {
         Some(ros2_messages::POSE_STAMPED) => {
             let pose = ros2_messages::pose_from_cdr(&message.data).map_err(bad)?;
-            streams.poses.push((index, topic.clone(), pose));
+            of(streams, vehicle).poses.push((index, topic.clone(), pose));
         }
         Some(ros2_messages::LOG_DATA_GENERIC) => {
-            streams.telemetry.push(ros2_messages::telemetry_from_cdr(&message.data).map_err(bad)?);
+            of(streams, vehicle).telemetry.push(ros2_messages::telemetry_from_cdr(&message.data).map_err(bad)?);
         }
-        _ => return Ok(()),
+        _ => {}
     }
-    let vehicle = topic.trim_start_matches('/').split('/').next().unwrap_or_default();
-    streams.vehicles.insert(vehicle.to_string());
     Ok(())
 }
 
@@ -227,7 +310,7 @@ mod tests {
             ("/cf1/pose", pose(200, 0.14, true)),
         ];
         write_mcap(&path, &messages);
-        let flight = read_mcap_log(&path).unwrap();
+        let flight = read_mcap_log(&path, None).unwrap();
         let samples: Vec<_> = flight.segments.iter().flat_map(|s| &s.samples).collect();
         assert_eq!(samples.len(), 2, "{flight:?}");
         assert_eq!((samples[0].t_s, samples[0].pwm[0], samples[0].vbat), (0.01, 40000.0, Some(3.9f32 as f64)));
@@ -235,6 +318,42 @@ mod tests {
         assert_eq!(samples[1].attitude.quaternion().w, 1.0, "normalized");
         assert!(flight.notes.iter().any(|n| n.contains("1 pose(s) without tracking")), "{:?}", flight.notes);
         assert!(flight.notes.iter().any(|n| n.contains("2 pose(s) with no vehicle telemetry")), "{:?}", flight.notes);
+    }
+
+    #[test]
+    fn a_fleet_recording_reads_the_vehicle_asked_for_with_every_other_as_a_neighbour() {
+        let dir = TestDir::new("mcap-fleet");
+        let path = dir.path("fleet.mcap");
+        let mut messages = Vec::new();
+        for ms in (0..100).step_by(10) {
+            messages.push(("/cf1/vehicle-telemetry", telemetry(ms, 40000)));
+            messages.push(("/cf1/pose", pose(ms, 0.8, true)));
+            messages.push(("/cf2/vehicle-telemetry", telemetry(ms, 41000)));
+            messages.push(("/cf2/pose", pose(ms, 0.4, true)));
+            // cf3 has no telemetry: its thrust will be its weight.
+            messages.push(("/cf3/pose", pose(ms, 1.0, ms != 50)));
+        }
+        write_mcap(&path, &messages);
+        let flight = read_mcap_log(&path, Some("cf2")).unwrap();
+        assert_eq!(flight.len(), 10);
+        assert!(flight.segments[0].samples.iter().all(|s| s.position.z == 0.4 && s.pwm == [41000.0; 4]));
+        let names: Vec<&str> = flight.neighbours.iter().map(|n| n.name.as_str()).collect();
+        assert_eq!(names, ["cf1", "cf3"]);
+        let cf1 = flight.neighbours[0].at(0.045).unwrap();
+        assert_eq!((cf1.position.z, cf1.pwm, cf1.vbat), (0.8, Some([40000.0; 4]), Some(3.9f32 as f64)));
+        assert_eq!(flight.neighbours[1].samples().len(), 9, "the untracked pose left out");
+        assert_eq!(flight.neighbours[1].at(0.045).unwrap().pwm, None);
+        assert!(
+            flight.notes.iter().any(|n| n.contains("9 pose(s) of neighbour cf3") && n.contains("weight")),
+            "{:?}",
+            flight.notes
+        );
+        let err = read_mcap_log(&path, Some("cf9")).unwrap_err().to_string();
+        assert!(err.contains("fleet.mcap: has no vehicle `cf9` (it holds cf1, cf2, cf3)"), "{err}");
+        let err = read_mcap_log(&path, None).unwrap_err().to_string();
+        assert!(err.contains("holds several vehicles (cf1, cf2, cf3)") && err.contains("--vehicle"), "{err}");
+        let err = read_mcap_log(&path, Some("cf3")).unwrap_err().to_string();
+        assert!(err.contains("poses of cf3 but no vehicle-telemetry"), "{err}");
     }
 
     #[test]
@@ -246,7 +365,7 @@ mod tests {
         let csv = crate::csv_log::read_csv_log(&fixtures.join("flight.csv"), None).unwrap();
         let rows: Vec<&LogSample> = csv.segments.iter().flat_map(|s| &s.samples).collect();
         for bag in ["flight.zstd.mcap", "flight.lz4.mcap"] {
-            let flight = read_mcap_log(&fixtures.join(bag)).unwrap();
+            let flight = read_mcap_log(&fixtures.join(bag), None).unwrap();
             let samples: Vec<&LogSample> = flight.segments.iter().flat_map(|s| &s.samples).collect();
             assert_eq!(samples.len(), rows.len(), "{bag}: every pose paired with a log block");
             for (i, (got, want)) in samples.iter().zip(&rows).enumerate() {
@@ -267,7 +386,7 @@ mod tests {
         let read = |name: &str, messages: &[(&str, Vec<u8>)]| {
             let path = dir.path(name);
             write_mcap(&path, messages);
-            read_mcap_log(&path).unwrap_err().to_string()
+            read_mcap_log(&path, None).unwrap_err().to_string()
         };
         let err = read("two.mcap", &[("/cf1/pose", pose(0, 0.1, true)), ("/cf2/pose", pose(0, 0.1, true))]);
         assert!(err.contains("two.mcap: holds several vehicles (cf1, cf2)"), "{err}");
@@ -283,7 +402,7 @@ mod tests {
         let err = read("no-telemetry.mcap", &[("/cf1/pose", pose(0, 0.1, true))]);
         assert!(err.contains("no vehicle-telemetry messages"), "{err}");
         std::fs::write(dir.path("text.mcap"), "not mcap").unwrap();
-        let err = read_mcap_log(&dir.path("text.mcap")).unwrap_err().to_string();
+        let err = read_mcap_log(&dir.path("text.mcap"), None).unwrap_err().to_string();
         assert!(err.contains("text.mcap: not a readable MCAP recording"), "{err}");
     }
 }

@@ -21,6 +21,7 @@ pub fn still_sample(t: f64, z: f64) -> KinematicSample {
         pwm: [0.0; 4],
         kernel: KernelRef::default(),
         vbat: None,
+        neighbours: Default::default(),
     }
 }
 

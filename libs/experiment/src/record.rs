@@ -227,7 +227,7 @@ mod tests {
         let in_mcap = record_flight(&recording, 0, LogFormat::Mcap, &mcap, |_| {}).unwrap();
         assert_eq!(in_mcap.frames, written.frames);
         let flight = model_lab::csv_log::read_csv_log(&path, None).unwrap();
-        let from_mcap = model_lab::mcap_log::read_mcap_log(&mcap).unwrap();
+        let from_mcap = model_lab::mcap_log::read_mcap_log(&mcap, None).unwrap();
         assert_eq!(from_mcap.len(), flight.len(), "{:?}", from_mcap.notes);
         for (a, b) in flight.segments[0].samples.iter().zip(&from_mcap.segments[0].samples) {
             assert!((a.t_s - b.t_s).abs() < 1e-6 && (a.position - b.position).norm() < 1e-5, "{a:?} {b:?}");

@@ -31,6 +31,10 @@ pub struct DataArgs {
     /// Column map for logs with other column names or units.
     #[arg(long, value_name = "MAP.toml")]
     columns: Option<PathBuf>,
+    /// In MCAP recordings of several vehicles (fleet logs), the vehicle whose
+    /// flight to read; the others are its neighbours, whose downwash is a candidate.
+    #[arg(long, value_name = "NAME")]
+    vehicle: Option<String>,
     /// Half-width of the smoothing differentiator's window, s.
     #[arg(long, default_value_t = DEFAULT_HALF_WINDOW_S)]
     window_s: f64,
@@ -133,7 +137,7 @@ fn load(data: &DataArgs) -> anyhow::Result<(Model, Vec<Flight>, Differentiated)>
     let read_every_other = |first: usize| -> anyhow::Result<Vec<(usize, Flight)>> {
         let mut out = Vec::new();
         for (i, log) in data.logs.iter().enumerate().skip(first).step_by(2) {
-            out.push((i, read_log(log, map.as_ref())?));
+            out.push((i, read_log(log, map.as_ref(), data.vehicle.as_deref())?));
             bar.inc(1);
         }
         Ok(out)
@@ -172,9 +176,9 @@ fn load(data: &DataArgs) -> anyhow::Result<(Model, Vec<Flight>, Differentiated)>
     Ok((model, flights, differentiated))
 }
 
-fn read_log(path: &Path, map: Option<&ColumnMap>) -> anyhow::Result<Flight> {
+fn read_log(path: &Path, map: Option<&ColumnMap>, vehicle: Option<&str>) -> anyhow::Result<Flight> {
     match path.extension().and_then(|e| e.to_str()) {
-        Some("mcap") => Ok(read_mcap_log(path)?),
+        Some("mcap") => Ok(read_mcap_log(path, vehicle)?),
         _ => Ok(read_csv_log(path, map)?),
     }
 }
