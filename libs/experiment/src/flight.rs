@@ -140,75 +140,150 @@ pub fn fly_observed(
     mut progress: impl FnMut(f64),
     mut observe: impl FnMut(&FrameRecord),
 ) -> FlightTrace {
-    let ground_z = setup.ground_z_m();
-    let mut sim = Simulation::new(setup.plant, Start::OnFloor { x: 0.0, y: 0.0, yaw: 0.0 }, setup.seed);
-    let mut controller =
-        SupervisedController::new(setup.controller.clone(), setup.choice, &setup.plant.vehicle, ground_z, None);
-    let mut runner =
-        MissionRunner::new(setup.mission.clone(), StartPose { x_m: 0.0, y_m: 0.0, yaw_rad: 0.0, ground_z_m: ground_z });
-
-    let physics_hz = setup.plant.physics_rate_hz;
-    let controller_every = (f64::from(physics_hz) / setup.controller.rate_hz).round().max(1.0) as u64;
-    let waypointer_every = u64::from(physics_hz / WAYPOINTER_RATE_HZ).max(1);
-    let total_steps = (setup.mission.duration_s() * f64::from(physics_hz)).round() as u64;
-    let mut command = PositionCommand::default();
-    let mut measured_z = ground_z;
-    let mut samples = Vec::with_capacity((total_steps / controller_every) as usize + 1);
-    let (mut poses, mut ticks) = (0u64, 0u64);
-    // The last latency's worth of steps (time s, vehicle), to pair a delivered frame with its capture instant.
-    let mut held: VecDeque<(f64, VehicleAt)> = VecDeque::new();
-
-    let pose_steps = setup.controller.compute_on == ComputeOn::PoseAndDeadline;
-
-    for step in 0..total_steps {
+    let start = [0.0, 0.0];
+    let mut sim = Simulation::new(setup.plant, Pilot::start(start), setup.seed);
+    let mut pilot = Pilot::new(setup, start);
+    let physics_hz = u64::from(setup.plant.physics_rate_hz);
+    for step in 0..mission_steps(setup) {
         let t = sim.time_s();
-        if step % waypointer_every == 0 {
-            command = runner.command_at(t, SampleHeader::new(sim.time_ns(), ticks));
+        pilot.before_physics(step, &mut sim);
+        let delivered = sim.step();
+        pilot.after_physics(step, &mut sim, delivered, &mut observe);
+        if step.is_multiple_of(physics_hz) {
+            progress(t);
         }
-        if step % controller_every == 0 {
-            let out = step_controller(&mut controller, &mut sim, &command, ticks);
-            let weights = controller.law().adaptive_weights().to_vec();
-            samples.push(TraceSample {
+    }
+    pilot.into_trace()
+}
+
+/// Physics steps `setup`'s mission lasts.
+pub(crate) fn mission_steps(setup: &FlightSetup) -> u64 {
+    (setup.mission.duration_s() * f64::from(setup.plant.physics_rate_hz)).round() as u64
+}
+
+/// One vehicle's outer loops in lockstep around its [`Simulation`]: the
+/// waypointer at 50 Hz and the supervised controller on its deadlines (and on
+/// fresh poses between them), fed by the frames the simulation delivers.
+/// Each physics step is [`Pilot::before_physics`], the simulation's step,
+/// then [`Pilot::after_physics`] with the frame it delivered.
+pub(crate) struct Pilot {
+    controller: SupervisedController,
+    runner: MissionRunner,
+    ground_z: f64,
+    controller_every: u64,
+    waypointer_every: u64,
+    pose_steps: bool,
+    command: PositionCommand,
+    measured_z: f64,
+    poses: u64,
+    ticks: u64,
+    /// The last latency's worth of steps (time s, vehicle), to pair a delivered frame with its capture instant.
+    held: VecDeque<(f64, VehicleAt)>,
+    samples: Vec<TraceSample>,
+    dt_s: f64,
+}
+
+impl Pilot {
+    /// Where a vehicle starting on the floor at `start_xy_m` (m, world ENU), heading east, starts.
+    pub(crate) fn start(start_xy_m: [f64; 2]) -> Start {
+        Start::OnFloor { x: start_xy_m[0], y: start_xy_m[1], yaw: 0.0 }
+    }
+
+    /// The loops of `setup` for a vehicle resting on the floor at
+    /// `start_xy_m` (m, world ENU): its mission starts there.
+    pub(crate) fn new(setup: &FlightSetup, start_xy_m: [f64; 2]) -> Self {
+        let ground_z = setup.ground_z_m();
+        let [x_m, y_m] = start_xy_m;
+        let physics_hz = setup.plant.physics_rate_hz;
+        let controller_every = (f64::from(physics_hz) / setup.controller.rate_hz).round().max(1.0) as u64;
+        Self {
+            controller: SupervisedController::new(
+                setup.controller.clone(),
+                setup.choice,
+                &setup.plant.vehicle,
+                ground_z,
+                None,
+            ),
+            runner: MissionRunner::new(
+                setup.mission.clone(),
+                StartPose { x_m, y_m, yaw_rad: 0.0, ground_z_m: ground_z },
+            ),
+            ground_z,
+            controller_every,
+            waypointer_every: u64::from(physics_hz / WAYPOINTER_RATE_HZ).max(1),
+            pose_steps: setup.controller.compute_on == ComputeOn::PoseAndDeadline,
+            command: PositionCommand::default(),
+            measured_z: ground_z,
+            poses: 0,
+            ticks: 0,
+            held: VecDeque::new(),
+            samples: Vec::with_capacity((mission_steps(setup) / controller_every) as usize + 1),
+            dt_s: setup.controller.period_s(),
+        }
+    }
+
+    /// Before physics step `step` of `sim`: the waypointer's command and the
+    /// controller's deadline, when due.
+    pub(crate) fn before_physics(&mut self, step: u64, sim: &mut Simulation) {
+        let t = sim.time_s();
+        if step.is_multiple_of(self.waypointer_every) {
+            self.command = self.runner.command_at(t, SampleHeader::new(sim.time_ns(), self.ticks));
+        }
+        if step.is_multiple_of(self.controller_every) {
+            let out = step_controller(&mut self.controller, sim, &self.command, self.ticks);
+            let weights = self.controller.law().adaptive_weights().to_vec();
+            self.samples.push(TraceSample {
                 t_s: t,
-                height_m: measured_z - ground_z,
+                height_m: self.measured_z - self.ground_z,
                 true_position_m: sim.plant().state().flight.position.into(),
-                height_cmd_m: command.position_m[2] - ground_z,
+                height_cmd_m: self.command.position_m[2] - self.ground_z,
                 reference_height_m: (!weights.is_empty())
                     .then_some(f64::from(out.control.telemetry.reference_model[0])),
                 weights,
                 thrust_pwm: f64::from(out.control.setpoint.thrust_pwm),
-                phase: command.phase().unwrap_or(FlightPhase::Idle),
-                failsafe: controller.decision().action,
+                phase: self.command.phase().unwrap_or(FlightPhase::Idle),
+                failsafe: self.controller.decision().action,
             });
-            ticks += 1;
+            self.ticks += 1;
         }
-        let delivered = sim.step();
+    }
+
+    /// After physics step `step` of `sim`, which `delivered` a frame or not:
+    /// `observe` the frame with the vehicle at its capture instant, hand it to
+    /// the controller (a step of its own between deadlines, when so configured).
+    pub(crate) fn after_physics(
+        &mut self,
+        step: u64,
+        sim: &mut Simulation,
+        delivered: Option<MocapSample>,
+        observe: &mut impl FnMut(&FrameRecord),
+    ) {
         let vehicle = VehicleAt {
             motor_pwm: sim.motor_command(),
             battery_voltage_v: sim.plant().battery_voltage_v(),
             onboard: sim.last_reading().copied(),
         };
-        held.push_back((sim.time_s(), vehicle));
-        if let Some(frame) = delivered {
-            while held.len() > 1 && held[0].0 < frame.capture_time_s - 1e-9 {
-                held.pop_front();
-            }
-            observe(&FrameRecord { frame, vehicle: held[0].1 });
-            measured_z = frame.position.z;
-            let usable = controller.observe_pose(&pose_from(&frame, poses)) == PoseVerdict::Usable;
-            poses += 1;
-            // A usable pose delivered between deadlines is a step of its own;
-            // one delivered on a deadline is that deadline's.
-            if pose_steps && usable && (step + 1) % controller_every != 0 {
-                step_controller(&mut controller, &mut sim, &command, ticks);
-                ticks += 1;
-            }
+        self.held.push_back((sim.time_s(), vehicle));
+        let Some(frame) = delivered else { return };
+        while self.held.len() > 1 && self.held[0].0 < frame.capture_time_s - 1e-9 {
+            self.held.pop_front();
         }
-        if step % u64::from(physics_hz) == 0 {
-            progress(t);
+        observe(&FrameRecord { frame, vehicle: self.held[0].1 });
+        self.measured_z = frame.position.z;
+        let usable = self.controller.observe_pose(&pose_from(&frame, self.poses)) == PoseVerdict::Usable;
+        self.poses += 1;
+        // A usable pose delivered between deadlines is a step of its own;
+        // one delivered on a deadline is that deadline's.
+        if self.pose_steps && usable && !(step + 1).is_multiple_of(self.controller_every) {
+            step_controller(&mut self.controller, sim, &self.command, self.ticks);
+            self.ticks += 1;
         }
     }
-    FlightTrace { samples, dt_s: setup.controller.period_s() }
+
+    /// The trace flown.
+    pub(crate) fn into_trace(self) -> FlightTrace {
+        FlightTrace { samples: self.samples, dt_s: self.dt_s }
+    }
 }
 
 #[cfg(test)]

@@ -1,6 +1,7 @@
 //! `flightstack experiment`: the thesis's ground-effect experiment (ch. 5)
 //! flown in lockstep with each controller, scored with the thesis's indices.
 
+pub mod fleet;
 mod flight;
 mod metrics;
 mod plots;
@@ -18,7 +19,7 @@ use serde::Serialize;
 use sim_plant::plant_file::PlantConfig;
 use waypointer::{Mission, SegmentKind};
 
-pub use flight::{fly, FlightSetup, FlightTrace, TraceSample};
+pub use flight::{fly, FlightSetup, FlightTrace, FrameRecord, TraceSample, VehicleAt};
 pub use metrics::{KindSummary, SectionKind};
 
 /// One controller's scored flight.

@@ -3,7 +3,9 @@
 //! lab's logger would write it, either as a log in the model lab's CSV schema
 //! (`model_lab::csv_log`) or as a flightstack MCAP recording (`pose` and
 //! `vehicle-telemetry` streams of vehicle [`RECORDED_VEHICLE`], as the
-//! recorder process writes them). The CSV columns:
+//! recorder process writes them); or a fleet flown in one airspace
+//! ([`crate::fleet`]), written as one MCAP recording holding every vehicle's
+//! streams under its name (`cf1/pose`, `cf2/pose`, ...). The CSV columns:
 //!
 //! - `t`: the frame's capture time, s of simulated time (0 at the start);
 //! - `x, y, z, qw..qz`: the measured pose, with the plant's motion-capture
@@ -30,6 +32,9 @@ use recorder::{AnySample, McapRecorder};
 use sim_plant::plant_file::PlantConfig;
 use waypointer::Mission;
 
+use sim_plant::fleet::Collision;
+
+use super::fleet::{fly_fleet, FleetMember};
 use super::flight::{fly_observed, pose_from, FlightSetup, FrameRecord};
 
 /// The vehicle name MCAP recordings are written for (the processes' default).
@@ -114,25 +119,100 @@ pub fn record_flight(
         mission: recording.mission,
         seed,
     };
-    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ VBAT_SEED_SALT);
-    let noise = Normal::new(0.0, VBAT_NOISE_V).expect("a positive standard deviation");
-    let mut frames = Vec::new();
-    let mut samples = Vec::new();
-    fly_observed(&setup, progress, |r: &FrameRecord| {
-        frames.push(*r);
-        samples.push(LogSample {
+    let mut log = FrameLog::new(seed);
+    fly_observed(&setup, progress, |r: &FrameRecord| log.push(r));
+    match format {
+        LogFormat::Csv => write_csv(recording, seed, index, path, &log.samples)?,
+        LogFormat::Mcap => write_mcap(path, &[(RECORDED_VEHICLE, &log)])?,
+    }
+    summarize(path, &log.samples, recording.plant).with_context(|| format!("{}: no frames recorded", path.display()))
+}
+
+/// What a fleet recording holds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FleetRecording {
+    /// Each vehicle's name and what its streams span, in fleet order (every
+    /// log's `path` is the one recording).
+    pub vehicles: Vec<(String, WrittenLog)>,
+    /// Every contact between two vehicles during the flight.
+    pub collisions: Vec<Collision>,
+}
+
+/// Flies `members` in one airspace and writes every vehicle's streams, under
+/// its name, into one MCAP recording at `path` (each vehicle's logged voltage
+/// noise seeded by its own seed); `progress` receives the simulated seconds flown.
+pub fn record_fleet(members: &[FleetMember], path: &Path, progress: impl FnMut(f64)) -> anyhow::Result<FleetRecording> {
+    let mut logs: Vec<FrameLog> = members.iter().map(|m| FrameLog::new(m.setup.seed)).collect();
+    let flown = fly_fleet(members, progress, |i, r| logs[i].push(r))?;
+    let named: Vec<(&str, &FrameLog)> = members.iter().map(|m| m.name.as_str()).zip(&logs).collect();
+    write_mcap(path, &named)?;
+    let vehicles = members
+        .iter()
+        .zip(&logs)
+        .map(|(m, log)| {
+            let written = summarize(path, &log.samples, m.setup.plant)
+                .with_context(|| format!("{}: no frames of {} recorded", path.display(), m.name))?;
+            Ok((m.name.clone(), written))
+        })
+        .collect::<anyhow::Result<_>>()?;
+    Ok(FleetRecording { vehicles, collisions: flown.collisions })
+}
+
+/// One vehicle's delivered frames as a logger records them: each frame
+/// with its log sample, whose battery voltage carries the logger's noise
+/// ([`VBAT_NOISE_V`], seeded).
+struct FrameLog {
+    rng: ChaCha8Rng,
+    noise: Normal<f64>,
+    frames: Vec<FrameRecord>,
+    samples: Vec<LogSample>,
+}
+
+impl FrameLog {
+    /// An empty log whose voltage noise draws from `seed`.
+    fn new(seed: u64) -> Self {
+        Self {
+            rng: ChaCha8Rng::seed_from_u64(seed ^ VBAT_SEED_SALT),
+            noise: Normal::new(0.0, VBAT_NOISE_V).expect("a positive standard deviation"),
+            frames: Vec::new(),
+            samples: Vec::new(),
+        }
+    }
+
+    fn push(&mut self, r: &FrameRecord) {
+        self.frames.push(*r);
+        self.samples.push(LogSample {
             t_s: r.frame.capture_time_s,
             position: r.frame.position,
             attitude: r.frame.attitude,
             pwm: r.vehicle.motor_pwm.map(f64::from),
-            vbat: Some(r.vehicle.battery_voltage_v + noise.sample(&mut rng)),
+            vbat: Some(r.vehicle.battery_voltage_v + self.noise.sample(&mut self.rng)),
         });
-    });
-    match format {
-        LogFormat::Csv => write_csv(recording, seed, index, path, &samples)?,
-        LogFormat::Mcap => write_mcap(path, &frames, &samples)?,
     }
-    summarize(path, &samples, recording.plant).with_context(|| format!("{}: no frames recorded", path.display()))
+
+    /// What the recorder writes of each frame, with the time it was received
+    /// (its delivery), ns: a `pose` sample stamped with its capture time and
+    /// a `vehicle-telemetry` sample of the same instant (onboard estimate,
+    /// motor commands, the logged voltage).
+    fn messages(&self) -> impl Iterator<Item = (u64, AnySample)> + '_ {
+        (0u64..).zip(self.frames.iter().zip(&self.samples)).flat_map(|(sequence, (record, sample))| {
+            let pose = pose_from(&record.frame, sequence);
+            let received_ns = (record.frame.delivery_time_s * 1e9).round() as u64;
+            let (euler, rates) = record.vehicle.onboard.map_or(([0.0; 3], [0.0; 3]), |r| (r.euler, r.gyro.into()));
+            let telemetry = VehicleTelemetry {
+                header: SampleHeader::new(pose.header.timestamp_ns, sequence),
+                roll_rad: euler[0] as f32,
+                pitch_rad: euler[1] as f32,
+                yaw_rad: euler[2] as f32,
+                body_rates_radps: rates.map(|r: f64| r as f32),
+                battery_v: sample.vbat.unwrap_or_default() as f32,
+                link_quality: 1.0,
+                link_latency_ms: 0.0,
+                motor_pwm: record.vehicle.motor_pwm,
+            };
+            [(received_ns, AnySample::Pose(pose)), (received_ns, AnySample::VehicleTelemetry(telemetry))]
+        })
+    }
 }
 
 fn write_csv(recording: &Recording, seed: u64, index: u32, path: &Path, samples: &[LogSample]) -> anyhow::Result<()> {
@@ -151,29 +231,18 @@ fn write_csv(recording: &Recording, seed: u64, index: u32, path: &Path, samples:
     Ok(writer.finish()?)
 }
 
-/// Writes each frame as a `pose` sample (stamped with its capture time,
-/// received at its delivery time) and a `vehicle-telemetry` sample of the
-/// same instant (onboard estimate, motor commands, the logged voltage).
-fn write_mcap(path: &Path, frames: &[FrameRecord], samples: &[LogSample]) -> anyhow::Result<()> {
+/// Writes every vehicle's frames (name, log) under its name, all vehicles'
+/// messages in the order they were received.
+fn write_mcap(path: &Path, vehicles: &[(&str, &FrameLog)]) -> anyhow::Result<()> {
     let file = File::create(path).with_context(|| format!("{}: cannot write", path.display()))?;
     let mut mcap = McapRecorder::new(BufWriter::new(file))?;
-    for (sequence, (record, sample)) in (0u64..).zip(frames.iter().zip(samples)) {
-        let pose = pose_from(&record.frame, sequence);
-        let received_ns = (record.frame.delivery_time_s * 1e9).round() as u64;
-        let (euler, rates) = record.vehicle.onboard.map_or(([0.0; 3], [0.0; 3]), |r| (r.euler, r.gyro.into()));
-        let telemetry = VehicleTelemetry {
-            header: SampleHeader::new(pose.header.timestamp_ns, sequence),
-            roll_rad: euler[0] as f32,
-            pitch_rad: euler[1] as f32,
-            yaw_rad: euler[2] as f32,
-            body_rates_radps: rates.map(|r: f64| r as f32),
-            battery_v: sample.vbat.unwrap_or_default() as f32,
-            link_quality: 1.0,
-            link_latency_ms: 0.0,
-            motor_pwm: record.vehicle.motor_pwm,
-        };
-        mcap.write(RECORDED_VEHICLE, &AnySample::Pose(pose), received_ns)?;
-        mcap.write(RECORDED_VEHICLE, &AnySample::VehicleTelemetry(telemetry), received_ns)?;
+    let mut messages: Vec<(u64, &str, AnySample)> = vehicles
+        .iter()
+        .flat_map(|(name, log)| log.messages().map(move |(received_ns, sample)| (received_ns, *name, sample)))
+        .collect();
+    messages.sort_by_key(|(received_ns, _, _)| *received_ns);
+    for (received_ns, vehicle, sample) in &messages {
+        mcap.write(vehicle, sample, *received_ns)?;
     }
     mcap.finish()?;
     Ok(())

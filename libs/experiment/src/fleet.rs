@@ -1,0 +1,170 @@
+//! Several vehicles flown in lockstep in one airspace: each vehicle's
+//! waypointer and supervised controller as one flight has them
+//! ([`crate::flight`]), the plants in one [`sim_plant::fleet::Fleet`], so
+//! each vehicle flies in the others' downwash (when its plant has the
+//! effect) and collisions are reported. Every vehicle rests on the floor at
+//! its own start and flies its own mission from there (missions are
+//! absolute ENU waypoints; take-offs and landings are over the start).
+
+use anyhow::bail;
+use sim_plant::fleet::{Collision, Fleet};
+use sim_plant::lockstep::Simulation;
+
+use crate::flight::{mission_steps, FlightSetup, FlightTrace, FrameRecord, Pilot};
+
+/// One vehicle of a fleet flight.
+#[derive(Debug, Clone)]
+pub struct FleetMember<'a> {
+    /// Its name (the streams' `<vehicle>/` part), unique in the fleet.
+    pub name: String,
+    /// Plant, controller, mission and seed.
+    pub setup: FlightSetup<'a>,
+    /// Where it rests on the floor at the start, m, world ENU x and y.
+    pub start_xy_m: [f64; 2],
+}
+
+/// A flown fleet.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FleetTrace {
+    /// Each vehicle's trace, in fleet order.
+    pub traces: Vec<FlightTrace>,
+    /// Every contact between two vehicles (closer than their rotors' reach:
+    /// the centres within twice arm plus rotor radius of the larger vehicle).
+    pub collisions: Vec<Collision>,
+}
+
+/// Flies every member's mission at once until the longest ends (a finished
+/// mission holds its last command); `progress` is called with the simulated
+/// seconds flown about once per simulated second, `observe` with each
+/// vehicle's index and every motion-capture frame of it as it is delivered.
+/// The members must be at least one, with distinct names and one physics rate.
+pub fn fly_fleet(
+    members: &[FleetMember],
+    mut progress: impl FnMut(f64),
+    mut observe: impl FnMut(usize, &FrameRecord),
+) -> anyhow::Result<FleetTrace> {
+    let Some(first) = members.first() else { bail!("a fleet flight needs at least one vehicle") };
+    let physics_hz = first.setup.plant.physics_rate_hz;
+    for (i, member) in members.iter().enumerate() {
+        if members[..i].iter().any(|m| m.name == member.name) {
+            bail!("two vehicles of the fleet are called `{}`", member.name);
+        }
+        if member.setup.plant.physics_rate_hz != physics_hz {
+            bail!(
+                "{} simulates at {} Hz and {} at {physics_hz} Hz: one airspace steps every plant together",
+                member.name,
+                member.setup.plant.physics_rate_hz,
+                first.name
+            );
+        }
+    }
+    let sims =
+        members.iter().map(|m| Simulation::new(m.setup.plant, Pilot::start(m.start_xy_m), m.setup.seed)).collect();
+    let mut fleet = Fleet::new(sims, collision_distance_m(members));
+    let mut pilots: Vec<Pilot> = members.iter().map(|m| Pilot::new(&m.setup, m.start_xy_m)).collect();
+    let total_steps = members.iter().map(|m| mission_steps(&m.setup)).max().unwrap_or(0);
+    let mut collisions = Vec::new();
+    for step in 0..total_steps {
+        let t = fleet.vehicles()[0].time_s();
+        for (pilot, sim) in pilots.iter_mut().zip(fleet.vehicles_mut()) {
+            pilot.before_physics(step, sim);
+        }
+        let stepped = fleet.step();
+        collisions.extend(stepped.collisions);
+        for (i, ((pilot, sim), delivered)) in
+            pilots.iter_mut().zip(fleet.vehicles_mut()).zip(stepped.frames).enumerate()
+        {
+            pilot.after_physics(step, sim, delivered, &mut |record| observe(i, record));
+        }
+        if step.is_multiple_of(u64::from(physics_hz)) {
+            progress(t);
+        }
+    }
+    Ok(FleetTrace { traces: pilots.into_iter().map(Pilot::into_trace).collect(), collisions })
+}
+
+/// Two centres closer than this touch, m: twice the reach of the largest
+/// vehicle's rotors (arm plus rotor radius).
+fn collision_distance_m(members: &[FleetMember]) -> f64 {
+    members
+        .iter()
+        .map(|m| {
+            let vehicle = &m.setup.plant.vehicle;
+            2.0 * (vehicle.arm_m + vehicle.geometry.rotor_radius_m)
+        })
+        .fold(0.0, f64::max)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use controller::{ControllerChoice, ControllerConfig};
+    use sim_plant::effects::{Downwash, Effect};
+    use sim_plant::plant_file::PlantConfig;
+    use waypointer::Mission;
+
+    fn hover(height_m: f64, at: [f64; 2]) -> Mission {
+        let text = format!(
+            "[[segment]]\nkind = \"idle\"\nduration_s = 0.5\n[[segment]]\nkind = \"takeoff\"\nheight_m = {height_m}\nduration_s = 4.0\n\
+             [[segment]]\nkind = \"goto\"\nx_m = {}\ny_m = {}\nheight_m = {height_m}\nduration_s = 12.0\n",
+            at[0], at[1]
+        );
+        Mission::from_toml(&text, "hover.toml").unwrap()
+    }
+
+    fn member<'a>(name: &str, plant: &'a PlantConfig, mission: &'a Mission, start: [f64; 2]) -> FleetMember<'a> {
+        let setup = FlightSetup {
+            plant,
+            controller: ControllerConfig::thesis(),
+            choice: ControllerChoice::Pid,
+            mission,
+            seed: 3,
+        };
+        FleetMember { name: name.into(), setup, start_xy_m: start }
+    }
+
+    #[test]
+    fn each_vehicle_flies_its_own_mission_from_its_own_start_and_one_under_another_works_harder() {
+        let mut plant = PlantConfig::thesis_default();
+        plant.effects = vec![Effect::Downwash(Downwash::with_coefficient(0.5))];
+        let (low, high, aside) = (hover(0.4, [0.5, 0.0]), hover(0.8, [0.5, 0.0]), hover(0.6, [-0.5, 1.0]));
+        let members = [
+            member("cf1", &plant, &high, [0.0, 0.0]),
+            member("cf2", &plant, &low, [0.5, 0.0]),
+            member("cf3", &plant, &aside, [-0.5, 1.0]),
+        ];
+        let mut frames = [0usize; 3];
+        let flown = fly_fleet(&members, |_| {}, |i, _| frames[i] += 1).unwrap();
+        assert!(flown.collisions.is_empty(), "{:?}", flown.collisions);
+        assert!(frames.iter().all(|&n| (n as f64 - 16.5 * plant.mocap.rate_hz).abs() <= 2.0), "{frames:?}");
+        let ground = plant.floor_z_m + plant.vehicle.geometry.contact_offset_m;
+        let end = |i: usize| flown.traces[i].samples.last().unwrap().clone();
+        for (i, goal) in [[0.5, 0.0, 0.8], [0.5, 0.0, 0.4], [-0.5, 1.0, 0.6]].iter().enumerate() {
+            let p = end(i).true_position_m;
+            assert!((p[0] - goal[0]).abs() < 0.05 && (p[1] - goal[1]).abs() < 0.05, "cf{}: {p:?}", i + 1);
+            assert!((p[2] - ground - goal[2]).abs() < 0.02, "cf{}: {p:?}", i + 1);
+        }
+        // Alone, cf2 hovers at 0.4 m on less thrust than under cf1's wake.
+        let alone = fly_fleet(&members[1..2], |_| {}, |_, _| {}).unwrap();
+        let thrust = |trace: &FlightTrace| trace.samples.last().unwrap().thrust_pwm;
+        assert!(
+            thrust(&flown.traces[1]) > 1.03 * thrust(&alone.traces[0]),
+            "{} {}",
+            thrust(&flown.traces[1]),
+            thrust(&alone.traces[0])
+        );
+    }
+
+    #[test]
+    fn a_fleet_refuses_two_vehicles_of_one_name_and_plants_at_other_rates() {
+        let plant = PlantConfig::thesis_default();
+        let mission = hover(0.3, [0.0, 0.0]);
+        let twice = [member("cf1", &plant, &mission, [0.0, 0.0]), member("cf1", &plant, &mission, [1.0, 0.0])];
+        let err = fly_fleet(&twice, |_| {}, |_, _| {}).unwrap_err().to_string();
+        assert!(err.contains("two vehicles of the fleet are called `cf1`"), "{err}");
+        let faster = PlantConfig { physics_rate_hz: 2000, ..plant.clone() };
+        let mixed = [member("cf1", &plant, &mission, [0.0, 0.0]), member("cf2", &faster, &mission, [1.0, 0.0])];
+        let err = fly_fleet(&mixed, |_| {}, |_, _| {}).unwrap_err().to_string();
+        assert!(err.contains("cf2 simulates at 2000 Hz and cf1 at 1000 Hz"), "{err}");
+    }
+}
