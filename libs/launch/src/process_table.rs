@@ -280,21 +280,54 @@ fn shared_instance(vehicles: &[&VehicleProfile], role: &str, args: Vec<String>) 
 /// What both radios take: the vehicle, its rigid body and the arming limits the profile sets.
 fn radio_args(v: &VehicleProfile) -> Vec<String> {
     let mut args = vec!["--vehicle".into(), v.name.clone(), "--rigid-body-id".into(), v.rigid_body_id.to_string()];
+    args.extend(arming_args(v));
+    args
+}
+
+/// The arming limits the profile sets, as the radios' flags.
+fn arming_args(v: &VehicleProfile) -> Vec<String> {
     let arming = [
         ("--min-battery-v", v.arming.min_battery_v),
         ("--max-yaw-disagreement-deg", v.arming.max_yaw_disagreement_deg),
     ];
-    args.extend(arming.into_iter().filter_map(|(flag, value)| Some([flag.into(), value?.to_string()])).flatten());
-    args
+    arming.into_iter().filter_map(|(flag, value)| Some([flag.into(), value?.to_string()])).flatten().collect()
 }
 
+/// One `radio` per Crazyradio (`radio://<n>/...`: every Crazyflie on
+/// dongle `n` shares it, as crazyflie-link multiplexes them), and one per
+/// `usb://` or `udp://` vehicle. The profile has checked that the
+/// Crazyflies of one dongle agree on the arming limits.
 fn radio(profile: &Profile, _: Option<&Path>) -> Vec<Instance> {
-    per_vehicle(profile, "radio", |v| {
-        let VehicleLink::Radio(uri) = &v.link else { return None };
-        let mut args = radio_args(v);
-        args.extend(["--uri".into(), uri.clone()]);
-        Some(args)
-    })
+    let mut radios: Vec<Vec<&VehicleProfile>> = Vec::new();
+    for v in profile.vehicles.iter().filter(|v| matches!(v.link, VehicleLink::Radio(_))) {
+        match radios.iter_mut().find(|r| crate::profile::shares_a_dongle(r[0], v)) {
+            Some(radio) => radio.push(v),
+            None => radios.push(vec![v]),
+        }
+    }
+    radios
+        .into_iter()
+        .map(|radio| {
+            let uri = |v: &VehicleProfile| match &v.link {
+                VehicleLink::Radio(uri) => uri.clone(),
+                _ => unreachable!("only radio links are grouped"),
+            };
+            let args = if let [only] = radio[..] {
+                let mut args = radio_args(only);
+                args.extend(["--uri".into(), uri(only)]);
+                args
+            } else {
+                let fleet: Vec<serde_json::Value> = radio
+                    .iter()
+                    .map(|v| serde_json::json!({"vehicle": v.name, "uri": uri(v), "rigid_body_id": v.rigid_body_id}))
+                    .collect();
+                let mut args = vec!["--fleet".into(), serde_json::Value::Array(fleet).to_string()];
+                args.extend(arming_args(radio[0]));
+                args
+            };
+            shared_instance(&radio, "radio", args)
+        })
+        .collect()
 }
 
 fn radio_sim(profile: &Profile, _: Option<&Path>) -> Vec<Instance> {
@@ -505,5 +538,27 @@ mod tests {
         let cf2 = controllers[1].args.join(" ");
         assert!(cf2.contains("--neighbour cf1 --neighbour cf3 --neighbour cf4 --min-separation-m 0.3"), "{cf2}");
         assert_eq!(mocap(&fleet, None).len(), 1);
+    }
+
+    #[test]
+    fn crazyflies_on_one_crazyradio_share_one_radio_process() {
+        let lab = "listen = \"0.0.0.0:1511\", server = \"10.0.0.5\"";
+        let on = |name: &str, uri: &str, id: i32| vehicle(name, Some(uri), lab, &format!("rigid_body_id = {id}\n"));
+        let text = on("cf1", "radio://0/80/2M/E7E7E7E701", 1)
+            + &on("cf2", "radio://0/80/2M/E7E7E7E702", 2)
+            + &on("cf3", "radio://1/90/2M/E7E7E7E703", 3)
+            + &on("cf4", "udp://127.0.0.1:19850", 4);
+        let radios = radio(&Profile::load(&write("radio-dongles", &text)).unwrap(), None);
+        let labels: Vec<&str> = radios.iter().map(|r| r.label.as_str()).collect();
+        assert_eq!(labels, ["cf1+cf2/radio", "cf3/radio", "cf4/radio"]);
+        let fleet = &radios[0].args[radios[0].args.iter().position(|a| a == "--fleet").unwrap() + 1];
+        let fleet: serde_json::Value = serde_json::from_str(fleet).unwrap();
+        assert_eq!(fleet[1]["uri"], "radio://0/80/2M/E7E7E7E702");
+        assert_eq!(fleet[1]["rigid_body_id"], 2);
+        assert!(radios[1].args.join(" ").contains("--vehicle cf3 --rigid-body-id 3"));
+        let disagree =
+            text.replacen("rigid_body_id = 2\n", "rigid_body_id = 2\n[vehicle.arming]\nmin_battery_v = 3.5\n", 1);
+        let error = format!("{:#}", Profile::load(&write("radio-arming", &disagree)).unwrap_err());
+        assert!(error.contains("key `arming`") && error.contains("cf1"), "{error}");
     }
 }

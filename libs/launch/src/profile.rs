@@ -320,6 +320,12 @@ fn check_against_earlier(v: &VehicleProfile, earlier: &[VehicleProfile]) -> Resu
     if handshakes(v) && earlier.iter().filter(other_motive).any(|w| w.mocap_command_port == v.mocap_command_port) {
         return Err("mocap.command_port must differ between simulated Motives (each NatNet stream's own)".into());
     }
+    if let Some(w) = earlier.iter().find(|w| shares_a_dongle(w, v) && w.arming != v.arming) {
+        return Err(format!(
+            "key `arming`: {} shares {}'s Crazyradio (one radio process), so its arming limits must be {}'s too",
+            v.name, w.name, w.name
+        ));
+    }
     let Some(stream) = earlier.iter().find(|w| w.mocap_listen == v.mocap_listen) else { return Ok(()) };
     let shared =
         format!("mocap.listen {} is {}'s too (one NatNet stream, one mocap process)", v.mocap_listen, stream.name);
@@ -343,6 +349,18 @@ fn check_against_earlier(v: &VehicleProfile, earlier: &[VehicleProfile]) -> Resu
         ));
     }
     Ok(())
+}
+
+/// The Crazyradio of a `radio://<n>/...` URI (`radio://<n>`).
+fn dongle(v: &VehicleProfile) -> Option<&str> {
+    let VehicleLink::Radio(uri) = &v.link else { return None };
+    let rest = uri.strip_prefix("radio://")?;
+    Some(&uri[..("radio://".len() + rest.find('/').unwrap_or(rest.len()))])
+}
+
+/// Whether `a` and `b` are Crazyflies on one Crazyradio (one `radio` process).
+pub fn shares_a_dongle(a: &VehicleProfile, b: &VehicleProfile) -> bool {
+    dongle(a).is_some() && dongle(a) == dongle(b)
 }
 
 fn resolve(v: VehicleFile, dir: &Path) -> anyhow::Result<VehicleProfile> {

@@ -99,31 +99,91 @@ struct Args {
     /// or `udp://127.0.0.1:19850` (a firmware SITL or sim-crazyflie).
     #[arg(long, default_value = "radio://0/80/2M/E7E7E7E7E7")]
     uri: String,
+    /// Several Crazyflies instead of `--vehicle`, `--uri` and
+    /// `--rigid-body-id`, each its own session in this one process (the
+    /// Crazyflies of one Crazyradio share it): a JSON list of
+    /// `{"vehicle": "cf1", "uri": "radio://0/80/2M/E7E7E7E701", "rigid_body_id": 1}`.
+    /// The other flags apply to each.
+    #[arg(long, value_name = "JSON", conflicts_with_all = ["uri", "rigid_body_id"])]
+    fleet: Option<String>,
     #[command(flatten)]
     link: LinkArgs,
 }
 
+/// One Crazyflie of `radio --fleet`.
+#[derive(Debug, Clone, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FleetMember {
+    vehicle: String,
+    uri: String,
+    rigid_body_id: i32,
+}
+
+impl Args {
+    /// Each Crazyflie to fly, with its options.
+    fn crazyflies(&self) -> anyhow::Result<Vec<(LinkArgs, Link)>> {
+        let Some(json) = &self.fleet else { return Ok(vec![(self.link.clone(), Link::Uri(self.uri.clone()))]) };
+        let members: Vec<FleetMember> = serde_json::from_str(json).context("--fleet: a JSON list of Crazyflies")?;
+        anyhow::ensure!(!members.is_empty(), "--fleet: the list names no Crazyflie");
+        members
+            .into_iter()
+            .enumerate()
+            .map(|(i, m)| {
+                ipc_types::validate_vehicle_name(&m.vehicle)
+                    .with_context(|| format!("--fleet: entry {i}: key `vehicle`"))?;
+                let vehicle = runtime::VehicleArg { name: m.vehicle };
+                Ok((LinkArgs { vehicle, rigid_body_id: m.rigid_body_id, ..self.link.clone() }, Link::Uri(m.uri)))
+            })
+            .collect()
+    }
+}
+
 /// Runs the `radio` process: its command line from this process's
-/// arguments, the Crazyflie at `--uri`, until SIGINT/SIGTERM.
+/// arguments, the Crazyflie at `--uri` (or each of `--fleet`), until SIGINT/SIGTERM.
 pub fn main() -> anyhow::Result<()> {
     runtime::init_logging();
     runtime::realtime::apply_from_env();
     runtime::shutdown::install();
     let args = <Args as clap::Parser>::parse();
-    anyhow::ensure!(
-        !args.uri.starts_with("sim://"),
-        "--uri {}: the simulated Crazyflie in process is the `radio-sim` binary (a profile's radio = \"sim://\")",
-        args.uri
-    );
-    fly(&args.link, Link::Uri(args.uri))
+    let crazyflies = args.crazyflies()?;
+    if let Some((_, Link::Uri(uri))) =
+        crazyflies.iter().find(|(_, l)| matches!(l, Link::Uri(u) if u.starts_with("sim://")))
+    {
+        anyhow::bail!(
+            "--uri {uri}: the simulated Crazyflie in process is the `radio-sim` binary (a profile's radio = \"sim://\")"
+        );
+    }
+    fly_each(&crazyflies)
 }
 
 /// Flies `link` until SIGINT/SIGTERM (a tokio runtime of its own; logging
 /// and the shutdown flag set up by the caller); a failed first connect or a
 /// bus error ends it with the error logged and exit status 1.
 pub fn fly(args: &LinkArgs, link: Link) -> anyhow::Result<()> {
+    fly_each(&[(args.clone(), link)])
+}
+
+/// [`fly`] for several Crazyflies at once, each its own session (its log
+/// lines tagged with its vehicle) in one runtime: a failed first connect or
+/// a bus error of any ends the process.
+fn fly_each(crazyflies: &[(LinkArgs, Link)]) -> anyhow::Result<()> {
+    use tracing::Instrument;
     let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
-    let result = rt.block_on(run(args, &link));
+    // The sessions hold the bus's (single-threaded) iceoryx2 ports, so they
+    // run as local tasks of this thread; crazyflie-lib's own tasks use the workers.
+    let local = tokio::task::LocalSet::new();
+    let result = local.block_on(&rt, async {
+        let mut sessions = tokio::task::JoinSet::new();
+        for (args, link) in crazyflies.iter().cloned() {
+            let span = tracing::info_span!("crazyflie", vehicle = %args.vehicle.name);
+            sessions.spawn_local(async move { run(&args, &link).await }.instrument(span));
+        }
+        // The first session to fail ends them all (the rest are aborted on drop).
+        while let Some(ended) = sessions.join_next().await {
+            ended.context("a Crazyflie session panicked")??;
+        }
+        Ok::<_, anyhow::Error>(())
+    });
     rt.shutdown_timeout(Duration::from_millis(500));
     if let Err(e) = result {
         tracing::error!("{e:#}");

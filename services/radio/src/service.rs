@@ -305,6 +305,15 @@ pub fn check_usb_device(sysfs: &std::path::Path, (vendor, product): (&str, &str)
 /// A `udp://` connection closes after this long without a datagram (crazyflie-link's radio timeout).
 pub const UDP_SILENCE_TIMEOUT: Duration = Duration::from_secs(1);
 
+/// The process's one crazyflie-link context. Its connections share each
+/// Crazyradio (crazyflie-link multiplexes the Crazyflies of one dongle in
+/// one context), so one `radio` process serves every Crazyflie on a dongle;
+/// two contexts, or two processes, would each claim the USB device.
+fn link_context() -> &'static crazyflie_link::LinkContext {
+    static CONTEXT: std::sync::OnceLock<crazyflie_link::LinkContext> = std::sync::OnceLock::new();
+    CONTEXT.get_or_init(crazyflie_link::LinkContext::new)
+}
+
 /// Open `uri` over a Crazyradio (`radio://`, `usb://`) or UDP (`udp://`) (timeout on the dongle and on the link), then connect.
 pub async fn connect_uri(uri: &str, timeout: Duration) -> Result<Crazyflie, RadioError> {
     if uri.starts_with("udp://") {
@@ -320,7 +329,7 @@ pub async fn connect_uri(uri: &str, timeout: Duration) -> Result<Crazyflie, Radi
     }
     let owned = uri.to_owned();
     // Opened in a task of its own: a panic inside crazyradio/rusb becomes an error here.
-    let open = tokio::spawn(async move { crazyflie_link::LinkContext::new().open_link(&owned).await });
+    let open = tokio::spawn(async move { link_context().open_link(&owned).await });
     let link = match tokio::time::timeout(timeout, open).await {
         Err(_) => return Err(RadioError::Timeout { what: "opening the radio link", timeout }),
         Ok(Err(join)) => return Err(RadioError::NoCrazyradio(format!("the USB stack failed: {join}"))),
