@@ -152,6 +152,7 @@ pub fn run(options: &LaunchOptions) -> anyhow::Result<Summary> {
             cpu_percent: usage.map(|u| 100.0 * u.cpu_s / duration_s),
         })
         .collect();
+    let mut lockstep = summary::lockstep_flights(&profile)?;
     let summary = Summary {
         profile: shown_as.clone(),
         duration_s,
@@ -159,7 +160,10 @@ pub fn run(options: &LaunchOptions) -> anyhow::Result<Summary> {
         vehicles: monitors
             .iter()
             .zip(&profile.vehicles)
-            .map(|(m, v)| (v.name.clone(), summary::vehicle_summary(m, v, start_ns)))
+            .map(|(m, v)| {
+                let lockstep = lockstep.remove(&v.name).expect("every vehicle flies in lockstep");
+                (v.name.clone(), summary::vehicle_summary(m, v, lockstep, start_ns))
+            })
             .collect(),
         recording: options.record.as_ref().map(|p| p.display().to_string()),
         processes,

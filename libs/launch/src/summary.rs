@@ -11,8 +11,9 @@ use super::criticality::Criticality;
 use super::latency::{ControlTiming, Percentiles};
 use super::liveness::HangEpisode;
 use super::monitor::VehicleMonitor;
-use super::profile::VehicleProfile;
-use experiment::{fly, score, ControllerResult, FlightSetup, FlightTrace};
+use super::profile::{Profile, VehicleProfile};
+use experiment::fleet::{fly_fleet, FleetMember};
+use experiment::{score, ControllerResult, FlightSetup, FlightTrace};
 
 /// One stream's figures.
 #[derive(Debug, Clone, Serialize)]
@@ -113,19 +114,44 @@ pub struct Summary {
     pub recording: Option<String>,
 }
 
-/// The summary of `monitor`'s vehicle flown as `vehicle`, whose processes started at `start_ns` (ns).
-pub fn vehicle_summary(monitor: &VehicleMonitor, vehicle: &VehicleProfile, start_ns: u64) -> VehicleSummary {
+/// The lockstep flights of `profile`'s vehicles, by name: each airspace
+/// flown together (`experiment::fly_fleet`, so a fleet's downwash and
+/// starting places are the multi-process flight's), each vehicle from its
+/// initial position.
+pub fn lockstep_flights(profile: &Profile) -> anyhow::Result<BTreeMap<String, FlightTrace>> {
+    let mut flights = BTreeMap::new();
+    for airspace in profile.airspaces() {
+        let members: Vec<FleetMember> = airspace
+            .iter()
+            .map(|v| FleetMember {
+                name: v.name.clone(),
+                setup: FlightSetup {
+                    plant: &v.plant,
+                    controller: v.controller.clone(),
+                    choice: v.choice,
+                    mission: &v.mission,
+                    seed: v.seed,
+                },
+                start_xy_m: [v.initial_position_m[0], v.initial_position_m[1]],
+            })
+            .collect();
+        let flown = fly_fleet(&members, |_| {}, |_, _| {})?;
+        flights.extend(airspace.iter().map(|v| v.name.clone()).zip(flown.traces));
+    }
+    Ok(flights)
+}
+
+/// The summary of `monitor`'s vehicle flown as `vehicle`, whose processes
+/// started at `start_ns` (ns), beside its `lockstep` flight.
+pub fn vehicle_summary(
+    monitor: &VehicleMonitor,
+    vehicle: &VehicleProfile,
+    mut lockstep: FlightTrace,
+    start_ns: u64,
+) -> VehicleSummary {
     let flown_s = monitor.trace.last().map_or(0.0, |s| s.t_s);
     let dt_s = vehicle.controller.period_s();
     let multi_process = FlightTrace { samples: monitor.trace.clone(), dt_s };
-    let setup = FlightSetup {
-        plant: &vehicle.plant,
-        controller: vehicle.controller.clone(),
-        choice: vehicle.choice,
-        mission: &vehicle.mission,
-        seed: vehicle.seed,
-    };
-    let mut lockstep = fly(&setup, |_| {});
     lockstep.samples.retain(|s| s.t_s <= flown_s);
     VehicleSummary {
         controller: vehicle.choice.name().to_owned(),
