@@ -47,7 +47,7 @@ fn normal_dependencies(package: &str) -> BTreeSet<String> {
 
 #[test]
 fn no_flight_process_links_the_simulator() {
-    for process in ["controller", "waypointer", "mocap", "radio"] {
+    for process in ["controller", "waypointer", "mocap", "radio", "bridge"] {
         let deps = normal_dependencies(process);
         let simulated: Vec<_> =
             ["sim-plant", "sim-io", "sim-crazyflie"].into_iter().filter(|s| deps.contains(*s)).collect();

@@ -1,11 +1,13 @@
 //! [`AnySample`]: one sample of any stream, so code that handles every stream
-//! (recorder, tail, replay, launch's summary) is written once.
+//! (recorder, tail, replay, launch's summary, the bridge) is written once.
 
 use ipc_types::{
-    open_publisher, open_subscriber, AttitudeSetpoint, BusError, BusNode, ControllerTelemetry, FailsafeState,
-    FlightEvent, Heartbeat, Payload, Pose, PositionCommand, SampleHeader, SimTruth, Stream, StreamPublisher,
-    StreamSubscriber, VehicleTelemetry,
+    open_listener, open_publisher, open_subscriber, AttitudeSetpoint, BusError, BusListener, BusNode,
+    ControllerTelemetry, FailsafeState, FlightEvent, Heartbeat, Payload, Pose, PositionCommand, SampleHeader, SimTruth,
+    Stream, StreamPublisher, StreamSubscriber, VehicleTelemetry,
 };
+
+use crate::repr_c::{self, ReprCError};
 
 /// Declares `AnySample`, `AnySubscriber` and `AnyPublisher` over every payload.
 macro_rules! every_stream {
@@ -64,6 +66,31 @@ macro_rules! every_stream {
             pub fn type_name(stream: Stream) -> &'static str {
                 match stream { $(<$payload>::STREAM => concat!("flightstack.", stringify!($variant)),)+ }
             }
+
+            /// The size of the stream's payload, bytes: its repr(C) struct's.
+            pub fn size_of(stream: Stream) -> usize {
+                match stream { $(<$payload>::STREAM => size_of::<$payload>(),)+ }
+            }
+
+            /// The sample's repr(C) bytes, little-endian, padding zeroed
+            /// ([`AnySample::size_of`] long): the struct the bus carries, as
+            /// the `bridge` sends it.
+            pub fn to_bytes(&self) -> Vec<u8> {
+                match self { $(Self::$variant(s) => repr_c::to_bytes(s),)+ }
+            }
+
+            /// Reads a sample of `stream` from its repr(C) bytes
+            /// ([`AnySample::to_bytes`]); bytes of another size, or holding a
+            /// NaN or infinite float (which the bus refuses), are an error.
+            pub fn from_bytes(stream: Stream, bytes: &[u8]) -> Result<Self, ReprCError> {
+                Ok(match stream { $(<$payload>::STREAM => Self::$variant(repr_c::from_bytes(bytes)?),)+ })
+            }
+
+            /// The Python `struct` format of the stream's bytes, e.g.
+            /// `<2Q7dfiB7x` for a pose (`x`: a padding byte).
+            pub fn struct_format(stream: Stream) -> String {
+                match stream { $(<$payload>::STREAM => repr_c::struct_format::<$payload>(),)+ }
+            }
         }
 
         impl AnySubscriber {
@@ -80,6 +107,13 @@ macro_rules! every_stream {
             /// The service name, `<vehicle>/<stream>`.
             pub fn service_name(&self) -> &str {
                 match self { $(Self::$variant(s) => s.service_name(),)+ }
+            }
+
+            /// Opens a listener notified after every sample on `stream` of
+            /// `vehicle` ([`ipc_types::open_listener`]), for a process that
+            /// waits for samples rather than polling.
+            pub fn open_listener(node: &BusNode, vehicle: &str, stream: Stream) -> Result<BusListener, BusError> {
+                match stream { $(<$payload>::STREAM => open_listener::<$payload>(node, vehicle),)+ }
             }
         }
 

@@ -1,0 +1,147 @@
+//! Remote streams onto the local bus. Zenoh hands each received sample to a
+//! callback on one of its own threads, which only queues the bytes; the
+//! import thread decodes them ([`AnySample::from_bytes`]: the payload's size,
+//! finite floats), stamps them with this host's clock and publishes them on
+//! `<vehicle>/<stream>`. A thread of its own because iceoryx2 ports stay on
+//! the thread that opened them. A bad sample costs a rate-limited warning,
+//! never the process.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{mpsc, Arc};
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+use anyhow::Context;
+use ipc_types::{monotonic_now_ns, node_with_prefix};
+use recorder::{AnyPublisher, AnySample};
+use zenoh::pubsub::Subscriber;
+use zenoh::sample::Sample;
+use zenoh::{Session, Wait};
+
+use crate::drops::Drops;
+use crate::{wire, Route};
+
+/// Samples queued between Zenoh's callbacks and the import thread; beyond
+/// that, new ones are dropped and counted.
+const QUEUE: usize = 1024;
+
+/// The import thread looks at the shutdown flag at least this often.
+const POLL: Duration = Duration::from_millis(100);
+
+/// The running import: the Zenoh subscribers and the thread that publishes
+/// what they receive.
+#[derive(Debug)]
+pub struct Imports {
+    subscribers: Vec<Subscriber<()>>,
+    thread: JoinHandle<anyhow::Result<()>>,
+}
+
+/// One sample as Zenoh delivered it: the index of its route and its payload.
+struct Received {
+    index: usize,
+    bytes: Vec<u8>,
+}
+
+impl Imports {
+    /// Opens a bus publisher for each of `routes` (on the import thread),
+    /// then subscribes to each route's key expression on `session`.
+    pub fn start(session: &Session, routes: &[Route]) -> anyhow::Result<Self> {
+        let (queue, received) = mpsc::sync_channel::<Received>(QUEUE);
+        let overflows: Arc<[AtomicU64]> = routes.iter().map(|_| AtomicU64::new(0)).collect();
+        let (opened, publishers_open) = mpsc::channel();
+        let importer_routes = routes.to_vec();
+        let importer_overflows = Arc::clone(&overflows);
+        let thread = std::thread::Builder::new()
+            .name("bridge-import".to_owned())
+            .spawn(move || -> anyhow::Result<()> {
+                let node = node_with_prefix("bridge-import", None)?;
+                let publishers = importer_routes
+                    .iter()
+                    .map(|r| AnyPublisher::open(&node, &r.vehicle, r.stream))
+                    .collect::<Result<Vec<_>, _>>()?;
+                // The receiver waits for this; a failure before ends the thread with the error.
+                let _ = opened.send(());
+                let drops = Drops::new(importer_routes.len());
+                Importer { routes: importer_routes, publishers, drops, overflows: importer_overflows }.run(&received);
+                Ok(())
+            })
+            .context("start the import thread")?;
+        if publishers_open.recv().is_err() {
+            joined(thread)?;
+            anyhow::bail!("the import thread ended before it opened its publishers");
+        }
+        let mut subscribers = Vec::with_capacity(routes.len());
+        for (index, route) in routes.iter().enumerate() {
+            let (queue, overflows) = (queue.clone(), Arc::clone(&overflows));
+            let subscriber = session
+                .declare_subscriber(wire::key_expr(route))
+                .callback(move |sample: Sample| {
+                    let bytes = sample.payload().to_bytes().into_owned();
+                    if queue.try_send(Received { index, bytes }).is_err() {
+                        overflows[index].fetch_add(1, Ordering::Relaxed);
+                    }
+                })
+                .wait()
+                .map_err(|e| anyhow::anyhow!("declare the Zenoh subscriber of {route}: {e}"))?;
+            subscribers.push(subscriber);
+        }
+        Ok(Self { subscribers, thread })
+    }
+
+    /// Ends the import: no more samples from Zenoh, the thread joined (it
+    /// ends at the shutdown flag, which the caller has set, or once the
+    /// subscribers are gone).
+    pub fn stop(self) -> anyhow::Result<()> {
+        drop(self.subscribers);
+        joined(self.thread)
+    }
+}
+
+/// The thread's result, a panic as an error.
+fn joined(thread: JoinHandle<anyhow::Result<()>>) -> anyhow::Result<()> {
+    thread.join().map_err(|_| anyhow::anyhow!("the import thread panicked"))?
+}
+
+/// The import thread's state: a publisher per route and the drop counts.
+struct Importer {
+    routes: Vec<Route>,
+    publishers: Vec<AnyPublisher>,
+    drops: Drops,
+    /// Samples the callbacks could not queue, per route, not yet warned about.
+    overflows: Arc<[AtomicU64]>,
+}
+
+impl Importer {
+    /// Publishes every queued sample as it comes, until shutdown or until
+    /// the subscribers are gone.
+    fn run(mut self, received: &mpsc::Receiver<Received>) {
+        while !runtime::shutdown::requested() {
+            match received.recv_timeout(POLL) {
+                Ok(Received { index, bytes }) => self.publish(index, &bytes),
+                Err(mpsc::RecvTimeoutError::Timeout) => {}
+                Err(mpsc::RecvTimeoutError::Disconnected) => break,
+            }
+            for (index, overflow) in self.overflows.iter().enumerate() {
+                let count = overflow.swap(0, Ordering::Relaxed);
+                if count > 0 {
+                    let reason = "the import queue was full";
+                    self.drops.dropped(index, &self.routes[index], count, monotonic_now_ns(), &reason);
+                }
+            }
+        }
+    }
+
+    /// Decodes `bytes` as a sample of route `index`, stamps it with this
+    /// host's clock (the sender's CLOCK_MONOTONIC means nothing here) and
+    /// publishes it; a sample that cannot be is dropped.
+    fn publish(&mut self, index: usize, bytes: &[u8]) {
+        let route = &self.routes[index];
+        let now_ns = monotonic_now_ns();
+        let published = AnySample::from_bytes(route.stream, bytes)
+            .map_err(anyhow::Error::from)
+            .and_then(|sample| Ok(self.publishers[index].publish(sample.restamped(now_ns))?));
+        if let Err(e) = published {
+            self.drops.dropped(index, route, 1, now_ns, &e);
+        }
+    }
+}
