@@ -1,6 +1,6 @@
 //! The model lab's whole loop through the CLI, on data with a hidden effect:
-//! `sim record` with a truth plant, then `model diagnose`, `model add`,
-//! `model diagnose` again and `model history`, as a user runs them.
+//! `sim record` with a truth plant (or a fleet file), then `model diagnose`,
+//! `model add`, `model diagnose` again and `model history`, as a user runs them.
 
 #[allow(dead_code)]
 mod common;
@@ -18,11 +18,14 @@ fn flightstack(args: &[&str]) -> String {
 }
 
 /// A scratch folder with logs of flights of the excitation mission flown
-/// with `truth` (a file in deploy/plants), and a copy of the base model.
+/// with `truth` (a file in deploy/plants), or of a fleet, and a copy of the
+/// base model.
 struct Lab {
     dir: PathBuf,
     logs: Vec<String>,
     model: String,
+    /// The vehicle diagnosed in fleet recordings.
+    vehicle: Option<&'static str>,
 }
 
 impl Lab {
@@ -32,29 +35,31 @@ impl Lab {
     }
 
     fn record_flights(test: &str, truth: &str, flights: usize) -> Self {
-        let dir = common::scratch(test);
         let repo = common::repo();
         let plant = repo.join("deploy/plants").join(truth);
         let mission = repo.join("deploy/missions/model-lab-excitation.toml");
+        let (plant, mission) = (path(&plant), path(&mission));
+        Self::recorded(test, flights, "csv", None, &["--plant", plant, "--mission", mission, "--seed", "21"])
+    }
+
+    /// `flights` flights of the fleet file `fleet`, `vehicle`'s diagnosed.
+    fn record_fleet(test: &str, fleet: &Path, flights: usize, vehicle: &'static str) -> Self {
+        Self::recorded(test, flights, "mcap", Some(vehicle), &["--fleet", path(fleet)])
+    }
+
+    /// Runs `sim record` with `what` to fly into the scratch folder `test`.
+    fn recorded(test: &str, flights: usize, extension: &str, vehicle: Option<&'static str>, what: &[&str]) -> Self {
+        let dir = common::scratch(test);
         let logs_dir = dir.join("logs");
-        flightstack(&[
-            "sim",
-            "record",
-            "--plant",
-            path(&plant),
-            "--mission",
-            path(&mission),
-            "--flights",
-            &flights.to_string(),
-            "--seed",
-            "21",
-            "--out",
-            path(&logs_dir),
-        ]);
+        let count = flights.to_string();
+        let mut args = vec!["sim", "record", "--flights", &count, "--out", path(&logs_dir)];
+        args.extend(what);
+        flightstack(&args);
         let model = dir.join("model.toml");
-        std::fs::copy(repo.join("deploy/models/crazyflie-base.toml"), &model).unwrap();
-        let logs = (0..flights).map(|i| path(&logs_dir.join(format!("flight-{i:03}.csv"))).to_string()).collect();
-        Self { dir, logs, model: path(&model).to_string() }
+        std::fs::copy(common::repo().join("deploy/models/crazyflie-base.toml"), &model).unwrap();
+        let logs =
+            (0..flights).map(|i| path(&logs_dir.join(format!("flight-{i:03}.{extension}"))).to_string()).collect();
+        Self { dir, logs, model: path(&model).to_string(), vehicle }
     }
 
     /// Diagnoses the logs against the current model; returns the JSON.
@@ -63,6 +68,9 @@ impl Lab {
         let mut args = vec!["model", "diagnose"];
         args.extend(self.logs.iter().map(String::as_str));
         args.extend(["--model", &self.model, "--json", &json]);
+        if let Some(vehicle) = self.vehicle {
+            args.extend(["--vehicle", vehicle]);
+        }
         flightstack(&args);
         (serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap(), json)
     }
@@ -199,6 +207,52 @@ fn two_hidden_effects_are_found_in_two_rounds() {
     assert_eq!(third["verdict"], "adequate", "{}", third["explanation"]);
     let rmse = |d: &Value| d["heldout_rmse_before"].as_f64().unwrap();
     assert!(rmse(&third) < rmse(&second) && rmse(&second) < rmse(&first));
+}
+
+/// A hidden downwash in fleet logs (deploy/fleets/downwash.toml: cf1
+/// hovers 0.4 m over cf2 for 14 s of each flight, cf3 and cf4 cross
+/// elsewhere): diagnosing cf2 names the downwash from cf1, with the truth
+/// plant's coefficient and spread, and once it is added the error falls to
+/// the noise; the same fleet with nothing hidden names no downwash.
+#[test]
+fn a_hidden_downwash_in_fleet_logs_is_named_with_its_neighbour_and_added() {
+    let fleet = common::repo().join("deploy/fleets/downwash.toml");
+    let lab = Lab::record_fleet("fleet-downwash", &fleet, 2, "cf2");
+    let (first, first_json) = lab.diagnose(1);
+    assert_eq!(first["verdict"], "missing-effect", "{}", first["explanation"]);
+    let top = &first["ranking"][0];
+    assert_eq!((best(&first).0, top["neighbour"].as_str()), ("downwash", Some("cf1")), "{}", first["explanation"]);
+    assert!(first["explanation"].as_str().unwrap().starts_with("downwash from cf1 cuts"), "{}", first["explanation"]);
+    // truth-downwash.toml: coefficient 0.5, the round jet's spread 0.15 (the
+    // fit starts from no downwash and a spread of 0.3).
+    assert_recovered(&first, "coefficient", None, 0.5, 0.1 * 0.5);
+    assert_recovered(&first, "spread", None, 0.15, 0.1 * 0.15);
+    for far in ["cf3", "cf4"] {
+        let skipped = first["skipped"].as_array().unwrap().iter().find(|s| s["neighbour"] == far);
+        let reason = skipped.unwrap_or_else(|| panic!("downwash from {far} not skipped"))["reason"].as_str().unwrap();
+        assert!(reason.contains("never flies above"), "{far}: {reason}");
+    }
+
+    lab.add("downwash", None, &first_json);
+    assert!(std::fs::read_to_string(&lab.model).unwrap().contains("id = \"downwash\""));
+    let (second, _) = lab.diagnose(2);
+    let (before, after) =
+        (first["heldout_rmse_before"].as_f64().unwrap(), second["heldout_rmse_before"].as_f64().unwrap());
+    eprintln!("held-out force RMSE {before} N -> {after} N");
+    assert!(after <= 0.5 * before, "held-out force RMSE {before} N -> {after} N is not a 50 % fall");
+    assert_eq!(second["verdict"], "adequate", "{}", second["explanation"]);
+
+    // Nothing hidden: the same fleet in truth-none.toml.
+    let deploy = path(&common::repo().join("deploy")).to_string();
+    let clean = std::fs::read_to_string(&fleet)
+        .unwrap()
+        .replace("\"../", &format!("\"{deploy}/"))
+        .replace("truth-downwash.toml", "truth-none.toml");
+    let clean_fleet = lab.dir.join("clean-fleet.toml");
+    std::fs::write(&clean_fleet, clean).unwrap();
+    let clean = Lab::record_fleet("fleet-no-downwash", &clean_fleet, 2, "cf2");
+    let (diagnosis, _) = clean.diagnose(1);
+    assert_eq!(diagnosis["verdict"], "adequate", "{}", diagnosis["explanation"]);
 }
 
 /// Rewrites the data rows of a CSV log as `sim record` writes it (the

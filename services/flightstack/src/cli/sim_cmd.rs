@@ -1,8 +1,8 @@
 //! `flightstack sim ...`.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
-use anyhow::Context;
+use anyhow::{bail, Context};
 use clap::Subcommand;
 use controller::{ControllerChoice, ControllerConfig};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -10,7 +10,9 @@ use sim_plant::checks::run_checks;
 use sim_plant::plant_file::PlantConfig;
 use waypointer::Mission;
 
-use experiment::record::{log_path, record_flight, LogFormat, Recording, WrittenLog};
+use experiment::fleet::FleetMember;
+use experiment::record::{log_path, record_fleet, record_flight, LogFormat, Recording, WrittenLog};
+use experiment::FlightSetup;
 
 fn parse_controller(name: &str) -> Result<ControllerChoice, String> {
     ControllerChoice::parse(name)
@@ -37,28 +39,34 @@ pub enum SimCommand {
     /// Fly a mission several times in lockstep with a truth plant and write
     /// one flight log per flight at the motion-capture rate (measured pose,
     /// motor PWM commands, battery voltage): data with effects the model
-    /// lab is not told about.
+    /// lab is not told about. With --fleet, every vehicle of a fleet file in
+    /// one airspace, each flight one MCAP recording holding them all.
     Record {
         /// The truth plant file.
-        #[arg(long, value_name = "FILE")]
-        plant: PathBuf,
+        #[arg(long, value_name = "FILE", required_unless_present = "fleet", conflicts_with = "fleet")]
+        plant: Option<PathBuf>,
         /// The mission file flown by every flight.
+        #[arg(long, value_name = "FILE", required_unless_present = "fleet", conflicts_with = "fleet")]
+        mission: Option<PathBuf>,
+        /// A fleet file (or profile): its vehicles, each with its plant,
+        /// mission, controller, seed and initial position, flown together in
+        /// one airspace (flight i with each vehicle's seed + i).
         #[arg(long, value_name = "FILE")]
-        mission: PathBuf,
+        fleet: Option<PathBuf>,
         /// How many flights (at least 1).
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
         flights: u32,
         /// Seed of flight 0's noise; flight i uses seed + i.
-        #[arg(long, default_value_t = 1)]
+        #[arg(long, default_value_t = 1, conflicts_with = "fleet")]
         seed: u64,
         /// Directory the logs are written into (created if needed).
         #[arg(long, value_name = "DIR")]
         out: PathBuf,
-        /// Log format.
-        #[arg(long, value_enum, default_value_t = LogFormat::Csv)]
-        format: LogFormat,
+        /// Log format [default: csv; with --fleet only mcap].
+        #[arg(long, value_enum)]
+        format: Option<LogFormat>,
         /// Altitude law: pid, mrac-linear or mrac-rbf.
-        #[arg(long, default_value = "pid", value_parser = parse_controller)]
+        #[arg(long, default_value = "pid", value_parser = parse_controller, conflicts_with = "fleet")]
         controller: ControllerChoice,
     },
 }
@@ -66,9 +74,18 @@ pub enum SimCommand {
 /// Runs a `flightstack sim` subcommand.
 pub fn run(command: SimCommand) -> anyhow::Result<()> {
     match command {
-        SimCommand::Record { plant, mission, flights, seed, out, format, controller } => {
+        SimCommand::Record { fleet: Some(fleet), flights, out, format, .. } => {
+            if format == Some(LogFormat::Csv) {
+                bail!("--fleet writes one MCAP recording per flight holding every vehicle; a CSV log holds one");
+            }
+            record_fleet_flights(&fleet, flights, &out)
+        }
+        SimCommand::Record { plant, mission, flights, seed, out, format, controller, .. } => {
+            let (Some(plant), Some(mission_file)) = (plant, mission) else {
+                bail!("--plant and --mission are needed without --fleet");
+            };
             let plant = PlantConfig::load(&plant)?;
-            let mission_file = mission;
+            let format = format.unwrap_or(LogFormat::Csv);
             let mission = Mission::load(&mission_file)?;
             let recording = Recording {
                 plant: &plant,
@@ -78,11 +95,7 @@ pub fn run(command: SimCommand) -> anyhow::Result<()> {
                 seed,
             };
             std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
-            let bar = ProgressBar::new((mission.duration_s() * f64::from(flights)).ceil() as u64);
-            bar.set_style(
-                ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} simulated s ({elapsed})")
-                    .context("progress bar template")?,
-            );
+            let bar = progress_bar(mission.duration_s() * f64::from(flights))?;
             let mut written = Vec::new();
             for index in 0..flights {
                 bar.set_message(format!("flight {}/{flights}", index + 1));
@@ -140,6 +153,67 @@ pub fn run(command: SimCommand) -> anyhow::Result<()> {
             Ok(())
         }
     }
+}
+
+/// `flights` flights of the fleet in `fleet_file` (one airspace), each
+/// recorded into `out/flight-NNN.mcap`.
+fn record_fleet_flights(fleet_file: &Path, flights: u32, out: &Path) -> anyhow::Result<()> {
+    let profile = launch::profile::Profile::load(fleet_file)?;
+    if profile.airspaces().len() > 1 {
+        bail!(
+            "{}: its vehicles fly in {} airspaces (NatNet streams); a fleet recording is one airspace",
+            fleet_file.display(),
+            profile.airspaces().len()
+        );
+    }
+    let longest = profile.vehicles.iter().map(|v| v.mission.duration_s()).fold(0.0, f64::max);
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let bar = progress_bar(longest * f64::from(flights))?;
+    let mut recordings = Vec::new();
+    for index in 0..flights {
+        bar.set_message(format!("flight {}/{flights}", index + 1));
+        let members: Vec<FleetMember> = profile
+            .vehicles
+            .iter()
+            .map(|v| FleetMember {
+                name: v.name.clone(),
+                setup: FlightSetup {
+                    plant: &v.plant,
+                    controller: v.controller.clone(),
+                    choice: v.choice,
+                    mission: &v.mission,
+                    seed: v.seed.wrapping_add(u64::from(index)),
+                },
+                start_xy_m: [v.initial_position_m[0], v.initial_position_m[1]],
+            })
+            .collect();
+        let done = longest * f64::from(index);
+        let progress = |t: f64| bar.set_position((done + t) as u64);
+        recordings.push(record_fleet(&members, &log_path(out, index, LogFormat::Mcap), progress)?);
+    }
+    bar.finish_and_clear();
+    let names: Vec<&str> = profile.vehicles.iter().map(|v| v.name.as_str()).collect();
+    println!("flew {} {flights} time(s): {} in one airspace", fleet_file.display(), names.join(", "));
+    for recording in &recordings {
+        for (name, log) in &recording.vehicles {
+            print!("{name}: ");
+            print_written(log);
+        }
+        for c in &recording.collisions {
+            let (a, b) = c.vehicles;
+            println!("collision: {} and {} {:.3} m apart at {:.2} s", names[a], names[b], c.distance_m, c.time_s);
+        }
+    }
+    Ok(())
+}
+
+fn progress_bar(simulated_s: f64) -> anyhow::Result<ProgressBar> {
+    let bar = ProgressBar::new(simulated_s.ceil() as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} simulated s ({elapsed})")
+            .context("progress bar template")?,
+    );
+    Ok(bar)
 }
 
 fn print_written(log: &WrittenLog) {
