@@ -27,7 +27,7 @@ const TO_GROUND: [&str; 6] =
 #[test]
 fn a_mission_flown_from_another_bus_over_zenoh_is_recorded_there() {
     build_bridge();
-    python_zenoh_or_fail();
+    let python_path = python_zenoh_path();
     let (bus_a, bus_b) = (Bus::new("bridge_a"), Bus::new("bridge_b"));
     let dir = scratch("bridge");
     let record = dir.join("ground.mcap");
@@ -78,6 +78,7 @@ fn a_mission_flown_from_another_bus_over_zenoh_is_recorded_there() {
         if python.is_none() && started.elapsed() > Duration::from_secs(4) {
             python = Some(Running::spawn(
                 Command::new("python3")
+                    .env("PYTHONPATH", &python_path)
                     .arg(common::repo().join("tests/zenoh/subscribe_poses.py"))
                     .args(["--connect", &endpoint, "--count", "240"])
                     .stdout(Stdio::piped()),
@@ -137,15 +138,37 @@ fn build_bridge() {
     assert!(status.success(), "cargo build -p bridge failed");
 }
 
-/// Fails, saying what to install, unless Python's zenoh imports.
-fn python_zenoh_or_fail() {
-    let import = Command::new("python3").args(["-c", "import zenoh"]).output();
-    let ok = import.as_ref().is_ok_and(|o| o.status.success());
-    assert!(
-        ok,
-        "python3 with the zenoh module is needed: pip install {PYTHON_ZENOH} ({})",
-        import.map_or_else(|e| e.to_string(), |o| String::from_utf8_lossy(&o.stderr).trim().to_owned())
-    );
+/// Where Python finds eclipse-zenoh (`PYTHONPATH`): nowhere extra when
+/// python3 already imports it, else `target/python-zenoh`, which this
+/// installs from PyPI the first time (so the README's test command needs no
+/// set-up of its own); fails naming the install that failed.
+fn python_zenoh_path() -> String {
+    let imports = |path: &str| {
+        Command::new("python3")
+            .env("PYTHONPATH", path)
+            .args(["-c", "import zenoh"])
+            .output()
+            .is_ok_and(|o| o.status.success())
+    };
+    if imports("") {
+        return String::new();
+    }
+    let dir = common::repo().join("target/python-zenoh");
+    let path = dir.display().to_string();
+    if !imports(&path) {
+        let install = Command::new("python3")
+            .args(["-m", "pip", "install", "-q", "--target"])
+            .arg(&dir)
+            .arg(PYTHON_ZENOH)
+            .output()
+            .unwrap();
+        assert!(
+            install.status.success() && imports(&path),
+            "python3 -m pip install --target {path} {PYTHON_ZENOH} failed: {}",
+            String::from_utf8_lossy(&install.stderr).trim()
+        );
+    }
+    path
 }
 
 /// A TCP port on loopback that was free a moment ago.
