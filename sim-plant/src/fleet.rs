@@ -7,6 +7,13 @@ use nalgebra::Vector3;
 
 use crate::lockstep::Simulation;
 use crate::sensors::MocapSample;
+use vehicle::VehicleParams;
+
+/// Two centres closer than this touch, m: twice the reach of the largest
+/// vehicle's rotors (arm plus rotor radius; 0.116 m for the thesis's Crazyflie).
+pub fn touching_distance_m<'a>(vehicles: impl IntoIterator<Item = &'a VehicleParams>) -> f64 {
+    vehicles.into_iter().map(|v| 2.0 * (v.arm_m + v.geometry.rotor_radius_m)).fold(0.0, f64::max)
+}
 
 /// Two vehicles closer than the collision distance.
 #[derive(Debug, Clone, Copy, PartialEq)]

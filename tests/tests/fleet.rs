@@ -4,6 +4,7 @@
 //! a vehicle pushed toward its neighbour trips both failsafes without a
 //! collision or a climb.
 
+#[allow(dead_code)] // not every test binary uses every helper
 mod common;
 
 use std::collections::BTreeMap;

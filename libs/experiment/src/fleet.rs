@@ -7,7 +7,7 @@
 //! absolute ENU waypoints; take-offs and landings are over the start).
 
 use anyhow::bail;
-use sim_plant::fleet::{Collision, Fleet};
+use sim_plant::fleet::{touching_distance_m, Collision, Fleet};
 use sim_plant::lockstep::Simulation;
 
 use crate::flight::{mission_steps, FlightSetup, FlightTrace, FrameRecord, Pilot};
@@ -60,7 +60,7 @@ pub fn fly_fleet(
     }
     let sims =
         members.iter().map(|m| Simulation::new(m.setup.plant, Pilot::start(m.start_xy_m), m.setup.seed)).collect();
-    let mut fleet = Fleet::new(sims, collision_distance_m(members));
+    let mut fleet = Fleet::new(sims, touching_distance_m(members.iter().map(|m| &m.setup.plant.vehicle)));
     let mut pilots: Vec<Pilot> = members.iter().map(|m| Pilot::new(&m.setup, m.start_xy_m)).collect();
     let total_steps = members.iter().map(|m| mission_steps(&m.setup)).max().unwrap_or(0);
     let mut collisions = Vec::new();
@@ -81,18 +81,6 @@ pub fn fly_fleet(
         }
     }
     Ok(FleetTrace { traces: pilots.into_iter().map(Pilot::into_trace).collect(), collisions })
-}
-
-/// Two centres closer than this touch, m: twice the reach of the largest
-/// vehicle's rotors (arm plus rotor radius).
-fn collision_distance_m(members: &[FleetMember]) -> f64 {
-    members
-        .iter()
-        .map(|m| {
-            let vehicle = &m.setup.plant.vehicle;
-            2.0 * (vehicle.arm_m + vehicle.geometry.rotor_radius_m)
-        })
-        .fold(0.0, f64::max)
 }
 
 #[cfg(test)]

@@ -140,6 +140,24 @@ pub struct VehicleProfile {
     pub initial_position_m: [f64; 3],
 }
 
+impl VehicleProfile {
+    /// The vehicle as a member of a lockstep fleet flight, its noise seeded
+    /// with its seed plus `seed_offset`.
+    pub fn lockstep_member(&self, seed_offset: u64) -> experiment::fleet::FleetMember<'_> {
+        experiment::fleet::FleetMember {
+            name: self.name.clone(),
+            setup: experiment::FlightSetup {
+                plant: &self.plant,
+                controller: self.controller.clone(),
+                choice: self.choice,
+                mission: &self.mission,
+                seed: self.seed.wrapping_add(seed_offset),
+            },
+            start_xy_m: [self.initial_position_m[0], self.initial_position_m[1]],
+        }
+    }
+}
+
 /// How a vehicle is reached, from its `radio` and `plant` keys.
 #[derive(Debug, Clone, PartialEq)]
 pub enum VehicleLink {

@@ -13,7 +13,7 @@ use super::liveness::HangEpisode;
 use super::monitor::VehicleMonitor;
 use super::profile::{Profile, VehicleProfile};
 use experiment::fleet::{fly_fleet, FleetMember};
-use experiment::{score, ControllerResult, FlightSetup, FlightTrace};
+use experiment::{score, ControllerResult, FlightTrace};
 
 /// One stream's figures.
 #[derive(Debug, Clone, Serialize)]
@@ -121,20 +121,7 @@ pub struct Summary {
 pub fn lockstep_flights(profile: &Profile) -> anyhow::Result<BTreeMap<String, FlightTrace>> {
     let mut flights = BTreeMap::new();
     for airspace in profile.airspaces() {
-        let members: Vec<FleetMember> = airspace
-            .iter()
-            .map(|v| FleetMember {
-                name: v.name.clone(),
-                setup: FlightSetup {
-                    plant: &v.plant,
-                    controller: v.controller.clone(),
-                    choice: v.choice,
-                    mission: &v.mission,
-                    seed: v.seed,
-                },
-                start_xy_m: [v.initial_position_m[0], v.initial_position_m[1]],
-            })
-            .collect();
+        let members: Vec<FleetMember> = airspace.iter().map(|v| v.lockstep_member(0)).collect();
         let flown = fly_fleet(&members, |_| {}, |_, _| {})?;
         flights.extend(airspace.iter().map(|v| v.name.clone()).zip(flown.traces));
     }

@@ -23,7 +23,7 @@ use sim_io::mocap_fault::MocapFaultArgs;
 use sim_io::motive::MotiveStream;
 use sim_io::natnet_encode::NatNetEncoder;
 use sim_io::truth::{truth, DEFAULT_TRUTH_HZ};
-use sim_plant::fleet::Fleet;
+use sim_plant::fleet::{touching_distance_m, Fleet};
 use sim_plant::lockstep::{steps_per_sample, Simulation, Start};
 use sim_plant::plant_file::PlantConfig;
 
@@ -46,9 +46,10 @@ struct Args {
     #[arg(long, value_name = "JSON", conflicts_with_all = ["plant", "rigid_body_id", "seed"])]
     fleet: Option<String>,
     /// Two vehicles of a fleet whose centres come closer than this collide
-    /// (logged as an error, with both names and the distance), m.
-    #[arg(long, default_value_t = 0.1)]
-    collision_distance_m: f64,
+    /// (logged as an error, with both names and the distance), m; without
+    /// it, twice the largest vehicle's rotor reach (arm plus rotor radius).
+    #[arg(long)]
+    collision_distance_m: Option<f64>,
     /// Where the NatNet frames go (the mocap process's data port).
     #[arg(long, default_value = "127.0.0.1:1511")]
     natnet_target: SocketAddr,
@@ -168,7 +169,9 @@ pub fn main() -> anyhow::Result<()> {
         .zip(&plants)
         .map(|(m, plant)| Simulation::new(plant, Start::OnFloor { x: m.start_m[0], y: m.start_m[1], yaw: 0.0 }, m.seed))
         .collect();
-    let mut fleet = Fleet::new(sims, args.collision_distance_m);
+    let touching_m =
+        args.collision_distance_m.unwrap_or_else(|| touching_distance_m(plants.iter().map(|p| &p.vehicle)));
+    let mut fleet = Fleet::new(sims, touching_m);
     let mut timer = DeadlineTimer::at_rate_hz(f64::from(physics_hz));
     let (mut steps, mut frames, mut collisions) = (0u64, 0u64, 0u64);
     while !runtime::shutdown::requested() {

@@ -12,7 +12,6 @@ use waypointer::Mission;
 
 use experiment::fleet::FleetMember;
 use experiment::record::{log_path, record_fleet, record_flight, LogFormat, Recording, WrittenLog};
-use experiment::FlightSetup;
 
 fn parse_controller(name: &str) -> Result<ControllerChoice, String> {
     ControllerChoice::parse(name)
@@ -172,21 +171,7 @@ fn record_fleet_flights(fleet_file: &Path, flights: u32, out: &Path) -> anyhow::
     let mut recordings = Vec::new();
     for index in 0..flights {
         bar.set_message(format!("flight {}/{flights}", index + 1));
-        let members: Vec<FleetMember> = profile
-            .vehicles
-            .iter()
-            .map(|v| FleetMember {
-                name: v.name.clone(),
-                setup: FlightSetup {
-                    plant: &v.plant,
-                    controller: v.controller.clone(),
-                    choice: v.choice,
-                    mission: &v.mission,
-                    seed: v.seed.wrapping_add(u64::from(index)),
-                },
-                start_xy_m: [v.initial_position_m[0], v.initial_position_m[1]],
-            })
-            .collect();
+        let members: Vec<FleetMember> = profile.vehicles.iter().map(|v| v.lockstep_member(u64::from(index))).collect();
         let done = longest * f64::from(index);
         let progress = |t: f64| bar.set_position((done + t) as u64);
         recordings.push(record_fleet(&members, &log_path(out, index, LogFormat::Mcap), progress)?);
