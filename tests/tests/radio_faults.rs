@@ -101,7 +101,7 @@ impl RadioFlight {
                 let mut vehicle = bus.command("sim-crazyflie");
                 simulated(vehicle.args(["--listen", &server]));
                 others.push(Running::spawn(&mut vehicle));
-                wait_for_udp_listener(&server);
+                common::wait_for_udp_listener(&server);
                 radio.args(["--uri", &format!("udp://{server}"), "--rigid-body-id", "1"]);
             }
         }
@@ -125,20 +125,6 @@ impl RadioFlight {
         }
         (uplink(&self.uplink_log), bus_setpoints(&self.recording))
     }
-}
-
-/// Waits up to 10 s until a socket is bound to `addr` (`127.0.0.1:PORT`), from `/proc/net/udp`.
-fn wait_for_udp_listener(addr: &str) {
-    let port = addr.rsplit(':').next().unwrap().parse::<u16>().unwrap();
-    let local = format!("0100007F:{port:04X}");
-    for _ in 0..200 {
-        let table = std::fs::read_to_string("/proc/net/udp").unwrap_or_default();
-        if table.lines().any(|l| l.split_whitespace().nth(1) == Some(local.as_str())) {
-            return;
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    panic!("nothing listens on {addr}");
 }
 
 fn uplink(file: &Path) -> Vec<UplinkRecord> {

@@ -10,19 +10,6 @@ use std::time::Duration;
 
 use common::{mcap_rates, scratch, Bus, Running};
 
-/// Waits up to 10 s until something answers on UDP `port` of loopback, from `/proc/net/udp`.
-fn wait_for_udp_listener(port: u16) {
-    let local = format!("0100007F:{port:04X}");
-    for _ in 0..200 {
-        let table = std::fs::read_to_string("/proc/net/udp").unwrap_or_default();
-        if table.lines().any(|l| l.split_whitespace().nth(1) == Some(local.as_str())) {
-            return;
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    panic!("nothing listens on port {port}");
-}
-
 #[test]
 fn one_radio_process_carries_two_crazyflies() {
     let bus = Bus::new("radio-fleet");
@@ -37,7 +24,7 @@ fn one_radio_process_carries_two_crazyflies() {
     let ports = [common::free_udp_port(), common::free_udp_port()];
     for port in ports {
         processes.push(Running::spawn(bus.command("sim-crazyflie").args(["--listen", &format!("127.0.0.1:{port}")])));
-        wait_for_udp_listener(port);
+        common::wait_for_udp_listener(&format!("127.0.0.1:{port}"));
     }
     let fleet = format!(
         r#"[{{"vehicle": "cf1", "uri": "udp://127.0.0.1:{}", "rigid_body_id": 1}},

@@ -156,6 +156,20 @@ impl Drop for Running {
     }
 }
 
+/// Waits up to 10 s until a socket is bound to `addr` (`127.0.0.1:PORT`), from `/proc/net/udp`.
+pub fn wait_for_udp_listener(addr: &str) {
+    let port = addr.rsplit(':').next().unwrap().parse::<u16>().unwrap();
+    let local = format!("0100007F:{port:04X}");
+    for _ in 0..200 {
+        let table = std::fs::read_to_string("/proc/net/udp").unwrap_or_default();
+        if table.lines().any(|l| l.split_whitespace().nth(1) == Some(local.as_str())) {
+            return;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    panic!("nothing listens on {addr}");
+}
+
 /// A UDP port on loopback that was free a moment ago.
 pub fn free_udp_port() -> u16 {
     std::net::UdpSocket::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
