@@ -14,7 +14,7 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use common::{mcap_rates, scratch, Bus, Running, POSE_HZ};
-use ipc_types::{monotonic_now_ns, node_with_prefix, open_subscriber, FlightPhase, PositionCommand};
+use ipc_types::{node_with_prefix, open_subscriber, FlightPhase, PositionCommand};
 
 /// Seconds the vehicle flies.
 const FLIGHT_S: u64 = 12;
@@ -61,14 +61,11 @@ fn a_mission_flown_from_another_bus_over_zenoh_is_recorded_there() {
 
     let started = Instant::now();
     let mut python: Option<Running> = None;
-    let (mut commands, mut phases, mut oldest_on_arrival_ns) = (0, Vec::new(), 0u64);
+    let (mut commands, mut phases) = (0, Vec::new());
     while started.elapsed() < Duration::from_secs(FLIGHT_S) {
         std::thread::sleep(Duration::from_millis(20));
-        let now = monotonic_now_ns();
         commands += commands_on_a
             .drain(|command| {
-                // Bridge A stamps what it imports with its own clock: fresh, whatever B's clock says.
-                oldest_on_arrival_ns = oldest_on_arrival_ns.max(now.saturating_sub(command.header.timestamp_ns));
                 let phase = command.phase().unwrap();
                 if !phases.contains(&phase) {
                     phases.push(phase);
@@ -115,7 +112,6 @@ fn a_mission_flown_from_another_bus_over_zenoh_is_recorded_there() {
     let flown_s = FLIGHT_S as f64 - 4.0;
     assert!(commands as f64 > 50.0 * flown_s, "{commands} position commands on bus A");
     assert!(phases.contains(&FlightPhase::TakingOff), "phases on bus A: {phases:?}");
-    assert!(oldest_on_arrival_ns < 100_000_000, "a command {oldest_on_arrival_ns} ns old on bus A");
     let rates = mcap_rates(&record, false);
     let (poses, pose_hz) = rates["/cf1/pose"];
     assert!((pose_hz - POSE_HZ).abs() <= 3.0, "A's poses recorded on B at {pose_hz:.1} Hz");

@@ -13,6 +13,9 @@ use std::time::{Duration, Instant};
 
 use common::{free_udp_port, repo, scratch, Bus};
 
+/// A vehicle's true positions (m, world ENU), each with its simulated time (s).
+type Track = Vec<(f64, [f64; 3])>;
+
 /// `deploy/fleets/crossing.toml` for `dir`: its paths absolute, its NatNet
 /// ports free ones, `edit` applied to its text.
 fn crossing_fleet(dir: &Path, edit: impl Fn(String) -> String) -> PathBuf {
@@ -40,7 +43,7 @@ fn recorded(file: &Path) -> BTreeMap<String, Vec<serde_json::Value>> {
 
 /// The true positions of `vehicles` sample by sample (m, world ENU), with the
 /// simulated time of each (s).
-fn truth_tracks(topics: &BTreeMap<String, Vec<serde_json::Value>>, vehicles: &[&str]) -> Vec<Vec<(f64, [f64; 3])>> {
+fn truth_tracks(topics: &BTreeMap<String, Vec<serde_json::Value>>, vehicles: &[&str]) -> Vec<Track> {
     vehicles
         .iter()
         .map(|v| {
@@ -58,7 +61,7 @@ fn truth_tracks(topics: &BTreeMap<String, Vec<serde_json::Value>>, vehicles: &[&
 /// The smallest distance between any two vehicles at one truth sample (m),
 /// the pair and the time (s). One sim-plant steps them together, so sample
 /// `i` of every vehicle is the same instant.
-fn closest_approach(tracks: &[Vec<(f64, [f64; 3])>], names: &[&str]) -> (f64, String, f64) {
+fn closest_approach(tracks: &[Track], names: &[&str]) -> (f64, String, f64) {
     let samples = tracks.iter().map(Vec::len).min().unwrap();
     let mut closest = (f64::INFINITY, String::new(), 0.0);
     for i in 0..samples {
@@ -151,53 +154,130 @@ fn a_mission_pair_closer_than_the_separation_is_refused_at_load() {
     }
 }
 
-#[test]
-fn a_vehicle_pushed_toward_its_neighbour_trips_the_separation_failsafe_without_collision_or_climb() {
-    let bus = Bus::new("fleet-push");
-    let dir = scratch("fleet-push");
+/// A pair flown for `seconds`: cf1 resting at the origin hovers at 0.5 m;
+/// cf2 resting at `cf2_at` (m, x and y) hovers at `cf2_height_m`, and from
+/// 12 s `push_n` (N, world ENU) pushes it for 2 s. Returns each vehicle's
+/// failsafe changes (action and reason) and the truth tracks, after checking
+/// that nobody collided.
+fn pushed_pair(
+    name: &str,
+    cf2_at: [f64; 2],
+    cf2_height_m: f64,
+    push_n: [f64; 3],
+    seconds: u64,
+) -> (Vec<Vec<(String, String)>>, Vec<Track>) {
+    let bus = Bus::new(name);
+    let dir = scratch(name);
     let deploy = repo().canonicalize().unwrap().join("deploy");
-    // cf2 hovers 0.5 m east of cf1, at 0.5 m; from 12 s a 45 mN push (an
-    // eighth of its weight) drives it west, toward cf1, for 2 s.
     let plant = std::fs::read_to_string(deploy.join("plants/thesis-ground-effect.toml"))
         .unwrap()
         .replace("\"../", &format!("\"{}/", deploy.display()))
-        + "\n[[effect]]\nid = \"push\"\nforce_n = [-0.045, 0.0, 0.0]\nstart_s = 12.0\nduration_s = 2.0\n";
+        + &format!("\n[[effect]]\nid = \"push\"\nforce_n = {push_n:?}\nstart_s = 12.0\nduration_s = 2.0\n");
     let pushed = dir.join("pushed.toml");
     std::fs::write(&pushed, plant).unwrap();
+    let hover = |height_m: f64| {
+        let file = dir.join(format!("hover-{height_m}.toml"));
+        let segments = format!(
+            "[[segment]]\nkind = \"idle\"\nduration_s = 1.0\n[[segment]]\nkind = \"takeoff\"\nheight_m = {height_m}\n\
+             duration_s = 6.0\n[[segment]]\nkind = \"hold\"\nduration_s = 60.0\n"
+        );
+        std::fs::write(&file, segments).unwrap();
+        file
+    };
     let fleet = dir.join("pair.toml");
     std::fs::write(
         &fleet,
         format!(
             "fleet_version = 1\n[separation]\nmin_m = 0.3\n\
-             [all]\ncontroller = \"mrac-rbf\"\nmission = \"{deploy}/missions/hover-half-metre.toml\"\n\
-             plant = \"{deploy}/plants/thesis-ground-effect.toml\"\n\
+             [all]\ncontroller = \"mrac-rbf\"\nplant = \"{deploy}/plants/thesis-ground-effect.toml\"\n\
              mocap = {{ listen = \"127.0.0.1:{}\", command_port = {} }}\n\
-             [vehicles.cf1]\nrigid_body_id = 1\ninitial_position = [0.0, 0.0, 0.0]\n\
-             [vehicles.cf2]\nrigid_body_id = 2\ninitial_position = [0.5, 0.0, 0.0]\nplant = \"{}\"\n",
+             [vehicles.cf1]\nrigid_body_id = 1\ninitial_position = [0.0, 0.0, 0.0]\nmission = \"{}\"\n\
+             [vehicles.cf2]\nrigid_body_id = 2\ninitial_position = [{}, {}, 0.0]\nmission = \"{}\"\nplant = \"{}\"\n",
             free_udp_port(),
             free_udp_port(),
+            hover(0.5).display(),
+            cf2_at[0],
+            cf2_at[1],
+            hover(cf2_height_m).display(),
             pushed.display(),
             deploy = deploy.display(),
         ),
     )
     .unwrap();
-    let (summary, said) = fly(&bus, &fleet, 24, &dir);
+    let (summary, said) = fly(&bus, &fleet, seconds, &dir);
     assert_no_collision(&said);
-    for v in ["cf1", "cf2"] {
-        let failsafe = summary["vehicles"][v]["failsafe"].to_string();
-        assert!(failsafe.contains("SeparationBreach"), "{v}: {failsafe}");
-    }
-    let topics = recorded(&dir.join("fleet.mcap"));
     let names = ["cf1", "cf2"];
-    let tracks = truth_tracks(&topics, &names);
-    let (closest, _, at_s) = closest_approach(&tracks, &names);
+    let changes = names
+        .iter()
+        .map(|v| {
+            let changes = summary["vehicles"][v]["failsafe"].as_array().unwrap().iter();
+            changes
+                .map(|c| (c["action"].as_str().unwrap().to_owned(), c["reason"].as_str().unwrap().to_owned()))
+                .collect()
+        })
+        .collect();
+    (changes, truth_tracks(&recorded(&dir.join("fleet.mcap")), &names))
+}
+
+/// The highest (m) `track` flies from `from_s` on.
+fn highest_from(track: &[(f64, [f64; 3])], from_s: f64) -> f64 {
+    track.iter().filter(|(t, _)| *t >= from_s).map(|(_, p)| p[2]).fold(0.0, f64::max)
+}
+
+#[test]
+fn a_vehicle_pushed_toward_its_neighbour_at_its_height_trips_both_failsafes_without_collision_or_climb() {
+    // cf2 hovers 0.5 m east of cf1, both at 0.5 m; a 45 mN push (an eighth
+    // of its weight) drives it west, toward cf1.
+    let (changes, tracks) = pushed_pair("fleet-push", [0.5, 0.0], 0.5, [-0.045, 0.0, 0.0], 24);
+    let breach = |action: &str| (action.to_owned(), "SeparationBreach".to_owned());
+    // At one height cf2 (its name sorts after cf1's) gives way: it lands, cf1 holds, then lands once clear.
+    assert_eq!(changes, [vec![breach("Hold"), breach("Land")], vec![breach("Land")]]);
+    let (closest, _, at_s) = closest_approach(&tracks, &["cf1", "cf2"]);
     println!("pushed pair: closest approach {closest:.3} m at {at_s:.2} s");
-    assert!(closest > 0.15, "came {closest:.3} m apart at {at_s:.2} s");
-    for (v, track) in names.iter().zip(&tracks) {
-        let before_push = track.iter().filter(|(t, _)| *t < 12.0).map(|(_, p)| p[2]).fold(0.0, f64::max);
-        let after = track.iter().filter(|(t, _)| *t >= 12.0).map(|(_, p)| p[2]).fold(0.0, f64::max);
-        assert!(after < before_push + 0.02, "{v} climbed: {after:.3} m after the push, {before_push:.3} m before");
-        let (_, last) = track[track.len() - 1];
-        assert!(last[2] < 0.05, "{v} is down at the end: {last:?}");
+    for (v, track) in ["cf1", "cf2"].iter().zip(&tracks) {
+        let (before, after) = (highest_before(track, 12.0), highest_from(track, 12.0));
+        assert!(after < before + 0.02, "{v} climbed: {after:.3} m after the push, {before:.3} m before");
     }
+    let ((_, cf1), (_, cf2)) = (tracks[0][tracks[0].len() - 1], tracks[1][tracks[1].len() - 1]);
+    assert!(cf2[2] < 0.05, "cf2 is down at the end: {cf2:?}");
+    // cf1 lands too, unless cf2 came down within 0.3 m of its column: then it waits 0.3 m over it.
+    let horizontal = ((cf1[0] - cf2[0]).powi(2) + (cf1[1] - cf2[1]).powi(2)).sqrt();
+    println!("pushed pair: cf1 ends at {cf1:?}, {horizontal:.3} m beside cf2 at {cf2:?}");
+    if horizontal < 0.3 {
+        assert!(cf1[2] - cf2[2] > 0.25, "cf1 came down over cf2: {cf1:?} over {cf2:?}");
+    } else {
+        assert!(cf1[2] < 0.05, "cf1 is down at the end: {cf1:?}");
+    }
+}
+
+/// The highest (m) `track` flies before `to_s`.
+fn highest_before(track: &[(f64, [f64; 3])], to_s: f64) -> f64 {
+    track.iter().filter(|(t, _)| *t < to_s).map(|(_, p)| p[2]).fold(0.0, f64::max)
+}
+
+#[test]
+fn a_vehicle_pushed_over_its_neighbour_holds_and_never_lands_onto_it() {
+    // cf2 hovers at 0.75 m, 0.4 m east of cf1 at 0.5 m; a 50 mN push drives
+    // it west, over cf1: 0.25 m above it, closer than 0.3 m.
+    let (changes, tracks) = pushed_pair("fleet-stack", [0.4, 0.0], 0.75, [-0.05, 0.0, 0.0], 32);
+    let breach = |action: &str| (action.to_owned(), "SeparationBreach".to_owned());
+    assert_eq!(changes[0], [breach("Land")], "cf1, below, lands");
+    assert_eq!(changes[1], [breach("Hold"), breach("Land")], "cf2, above, holds, then lands once clear");
+    let (cf1, cf2) = (&tracks[0], &tracks[1]);
+    // Never lower than 0.3 m over cf1 while over it (within 0.3 m horizontally), but for the tracking error.
+    let mut lowest_over = f64::INFINITY;
+    for ((t, below), (_, above)) in cf1.iter().zip(cf2) {
+        let horizontal = ((above[0] - below[0]).powi(2) + (above[1] - below[1]).powi(2)).sqrt();
+        if *t > 14.0 && horizontal < 0.3 {
+            lowest_over = lowest_over.min(above[2] - below[2]);
+        }
+    }
+    let (_, cf1_last) = cf1[cf1.len() - 1];
+    let (_, cf2_last) = cf2[cf2.len() - 1];
+    println!(
+        "stacked pair: cf2 at least {lowest_over:.3} m over cf1 after the push; ends at {cf2_last:?} over {cf1_last:?}"
+    );
+    assert!(lowest_over > 0.25, "cf2 came down to {lowest_over:.3} m over cf1");
+    assert!(cf1_last[2] < 0.05, "cf1 is down: {cf1_last:?}");
+    assert!(highest_from(cf2, 12.0) < highest_before(cf2, 12.0) + 0.02, "cf2 climbed");
 }

@@ -62,9 +62,14 @@ pub fn vehicles(file: &Table, path: &Path) -> anyhow::Result<FleetVehicles> {
     if listed.is_empty() {
         bail!("{}: at least one [vehicles.<name>] is needed", at("vehicles"));
     }
-    for key in all.keys().chain(types.values().filter_map(Value::as_table).flat_map(Table::keys)) {
-        if key == "name" || FLEET_ONLY_KEYS.contains(&key.as_str()) {
-            bail!("{}: `{key}` belongs in a [vehicles.<name>] table", at(&format!("all or types.*.{key}")));
+    let mut defaults: Vec<(String, &Table)> = vec![("all".into(), &all)];
+    for (kind, value) in &types {
+        let Some(table) = value.as_table() else { bail!("{}: must be a table", at(&format!("types.{kind}"))) };
+        defaults.push((format!("types.{kind}"), table));
+    }
+    for (place, table) in &defaults {
+        if let Some(key) = table.keys().find(|k| *k == "name" || FLEET_ONLY_KEYS.contains(&k.as_str())) {
+            bail!("{}: `{key}` belongs in a [vehicles.<name>] table", at(&format!("{place}.{key}")));
         }
     }
     let mut vehicles = Vec::new();
@@ -127,16 +132,17 @@ fn merge(base: &mut Table, over: &Table) {
     }
 }
 
-/// Where in the fleet file an unknown vehicle key `key` was written, for an
-/// error: `all.key`, `types.<t>.key` or `vehicles.<name>.key` (dotted
-/// through tables), the first place that has it.
+/// Where in the fleet file an unknown key `key` of `vehicle` was written,
+/// for an error: `vehicles.<name>.key`, its type's `types.<t>.key` or
+/// `all.key` (dotted through tables), the first place that has it.
 pub fn locate_key(file: &Table, vehicle: &str, key: &str) -> Option<String> {
     let mut places: Vec<(String, &Table)> = Vec::new();
     if let Some(Value::Table(t)) = file.get("vehicles").and_then(|v| v.get(vehicle)) {
         places.push((format!("vehicles.{vehicle}"), t));
     }
-    if let Some(Value::Table(types)) = file.get("types") {
-        places.extend(types.iter().filter_map(|(n, t)| Some((format!("types.{n}"), t.as_table()?))));
+    let kind = file.get("vehicles").and_then(|v| v.get(vehicle)).and_then(|v| v.get("type")).and_then(Value::as_str);
+    if let Some((kind, Some(Value::Table(t)))) = kind.map(|k| (k, file.get("types").and_then(|t| t.get(k)))) {
+        places.push((format!("types.{kind}"), t));
     }
     if let Some(Value::Table(all)) = file.get("all") {
         places.push(("all".into(), all));
@@ -213,7 +219,7 @@ mod tests {
             (FLEET.replace("enabled = false", "enabled = \"no\""), "vehicles.cf3.enabled"),
             (FLEET.replace("rigid_body_id = 2", "rigid_body_id = 2\nname = \"x\""), "vehicles.cf2.name"),
             (FLEET.replace("min_m = 0.3", "min_m = -1.0"), "separation.min_m"),
-            (FLEET.replace("seed = 4", "seed = 4\ntype = \"thesis\""), "belongs in a [vehicles.<name>]"),
+            (FLEET.replace("seed = 4", "seed = 4\ntype = \"thesis\""), "key `all.type`"),
         ];
         for (text, want) in cases {
             let err = parse(&text).err().map(|e| e.to_string()).unwrap_or_default();

@@ -4,7 +4,10 @@
 //! finite floats), stamps them with this host's clock and publishes them on
 //! `<vehicle>/<stream>`. A thread of its own because iceoryx2 ports stay on
 //! the thread that opened them. A bad sample costs a rate-limited warning,
-//! never the process.
+//! never the process. What queued up while the thread was behind goes out
+//! as the newest sample of each state stream only: restamped on arrival, an
+//! old pose or command would look fresh. Events and heartbeats (one stream
+//! of many processes' beats) all go out, in order.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{mpsc, Arc};
@@ -97,6 +100,12 @@ impl Imports {
     }
 }
 
+/// Whether every sample of `stream` must go out, not only the newest:
+/// events (each a command) and heartbeats (many processes share the stream).
+fn every_sample_counts(stream: ipc_types::Stream) -> bool {
+    matches!(stream, ipc_types::Stream::Events | ipc_types::Stream::Heartbeat)
+}
+
 /// The thread's result, a panic as an error.
 fn joined(thread: JoinHandle<anyhow::Result<()>>) -> anyhow::Result<()> {
     thread.join().map_err(|_| anyhow::anyhow!("the import thread panicked"))?
@@ -112,12 +121,23 @@ struct Importer {
 }
 
 impl Importer {
-    /// Publishes every queued sample as it comes, until shutdown or until
-    /// the subscribers are gone.
+    /// Publishes the queued samples as they come (of a state stream only
+    /// the newest queued), until shutdown or until the subscribers are gone.
     fn run(mut self, received: &mpsc::Receiver<Received>) {
         while !runtime::shutdown::requested() {
             match received.recv_timeout(POLL) {
-                Ok(Received { index, bytes }) => self.publish(index, &bytes),
+                Ok(first) => {
+                    let queued: Vec<Received> = std::iter::once(first).chain(received.try_iter()).collect();
+                    let mut newest = vec![usize::MAX; self.routes.len()];
+                    for (position, sample) in queued.iter().enumerate() {
+                        newest[sample.index] = position;
+                    }
+                    for (position, Received { index, bytes }) in queued.iter().enumerate() {
+                        if every_sample_counts(self.routes[*index].stream) || newest[*index] == position {
+                            self.publish(*index, bytes);
+                        }
+                    }
+                }
                 Err(mpsc::RecvTimeoutError::Timeout) => {}
                 Err(mpsc::RecvTimeoutError::Disconnected) => break,
             }

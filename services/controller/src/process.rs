@@ -62,7 +62,8 @@ struct Args {
     neighbours: Vec<String>,
     /// The fleet's minimum separation, m between centres: a neighbour closer
     /// than this makes the failsafe hold the vehicle where it is (the
-    /// neighbour below it) or land it.
+    /// neighbour below it, or at its height with a name sorting after its
+    /// own) or land it.
     #[arg(long, value_parser = parse_separation)]
     min_separation_m: Option<f64>,
 }
@@ -114,7 +115,8 @@ pub fn main() -> anyhow::Result<()> {
     let neighbour_poses =
         args.neighbours.iter().map(|n| open_subscriber::<Pose>(&node, n)).collect::<Result<Vec<_>, _>>()?;
     if let Some(min_m) = args.min_separation_m {
-        law = law.with_separation(min_m, neighbour_poses.len());
+        // At one height the vehicle whose name sorts first holds; the others give way and land.
+        law = law.with_separation(min_m, args.neighbours.iter().map(|n| n > vehicle).collect());
     }
     tracing::info!(
         controller = choice.name(),

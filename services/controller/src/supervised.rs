@@ -6,7 +6,9 @@
 //! the mission, a hold or a landing where the vehicle is, the blind descent,
 //! or motors off.
 
-use failsafe::{Action, Decision, FenceState, Geofence, Inputs, OperatorRequest, SeparationState, Supervisor};
+use failsafe::{
+    descent_floor_m, Action, Decision, FenceState, Geofence, Inputs, OperatorRequest, SeparationState, Supervisor,
+};
 use ipc_types::{FailsafeState, FlightPhase, Pose, PositionCommand, SampleHeader};
 use vehicle::VehicleParams;
 
@@ -65,12 +67,23 @@ pub struct SupervisedController {
     separation: Option<NeighbourWatch>,
 }
 
+/// How long a neighbour gone untracked still counts where it was last seen,
+/// s: one that lost its pose is in its blind descent (down, level) or on the
+/// floor, so the column over its last position stays barred.
+const NEIGHBOUR_MEMORY_S: f64 = 10.0;
+
+/// A neighbour as the failsafe judges it: its position (m, world ENU) and
+/// whether it gives way to this vehicle at one height.
+type Neighbour = ([f64; 3], bool);
+
 /// The fleet's neighbours as the controller last saw them.
 #[derive(Debug, Clone)]
 struct NeighbourWatch {
     min_m: f64,
     /// Each neighbour's newest tracked, finite pose: capture time (ns) and position (m, world ENU).
     newest: Vec<Option<(u64, [f64; 3])>>,
+    /// Whether each neighbour gives way to this vehicle at one height.
+    gives_way: Vec<bool>,
 }
 
 impl SupervisedController {
@@ -95,17 +108,20 @@ impl SupervisedController {
         }
     }
 
-    /// Watches `neighbours` other vehicles of the fleet (fed by
-    /// [`Self::observe_neighbour`]): one of them closer than `min_m` (m,
-    /// between centres) raises the supervisor's separation breach.
-    pub fn with_separation(mut self, min_m: f64, neighbours: usize) -> Self {
-        self.separation = Some(NeighbourWatch { min_m, newest: vec![None; neighbours] });
+    /// Watches other vehicles of the fleet (fed by
+    /// [`Self::observe_neighbour`]), each given as whether it gives way to
+    /// this one at one height: one of them closer than `min_m` (m, between
+    /// centres) raises the supervisor's separation breach.
+    pub fn with_separation(mut self, min_m: f64, gives_way: Vec<bool>) -> Self {
+        let newest = vec![None; gives_way.len()];
+        self.separation = Some(NeighbourWatch { min_m, newest, gives_way });
         self
     }
 
     /// Notes neighbour `index`'s pose (of those given to
     /// [`Self::with_separation`]); untracked or non-finite poses are ignored,
-    /// and a pose older than the pose timeout no longer counts.
+    /// and a neighbour stays where it was last seen for
+    /// [`NEIGHBOUR_MEMORY_S`] after its last usable pose.
     pub fn observe_neighbour(&mut self, index: usize, pose: &Pose) {
         let usable = pose.is_tracking_valid() && pose.position_m.iter().all(|c| c.is_finite());
         if let Some(slot) = self.separation.as_mut().and_then(|w| w.newest.get_mut(index)).filter(|_| usable) {
@@ -113,12 +129,30 @@ impl SupervisedController {
         }
     }
 
+    /// The neighbours that count at `now_ns` and the separation, m.
+    fn neighbours(&self, now_ns: u64) -> Option<(Vec<Neighbour>, f64)> {
+        let watch = self.separation.as_ref()?;
+        let memory_ns = (NEIGHBOUR_MEMORY_S * 1e9) as u64;
+        let remembered = watch.newest.iter().zip(&watch.gives_way).filter_map(|(newest, gives_way)| {
+            newest.filter(|(t, _)| now_ns.saturating_sub(*t) <= memory_ns).map(|(_, p)| (p, *gives_way))
+        });
+        Some((remembered.collect(), watch.min_m))
+    }
+
     /// Where the vehicle at `position` stands with its neighbours at `now_ns`.
     fn separation_state(&self, position: Option<[f64; 3]>, now_ns: u64) -> SeparationState {
-        let (Some(watch), Some(own)) = (&self.separation, position) else { return SeparationState::Clear };
-        let timeout_ns = (self.supervisor.limits().pose_timeout_s * 1e9) as u64;
-        let fresh = watch.newest.iter().flatten().filter(|(t, _)| now_ns.saturating_sub(*t) <= timeout_ns);
-        SeparationState::of(own, fresh.map(|(_, p)| *p), watch.min_m)
+        let (Some((neighbours, min_m)), Some(own)) = (self.neighbours(now_ns), position) else {
+            return SeparationState::Clear;
+        };
+        SeparationState::of(own, neighbours, min_m)
+    }
+
+    /// How low a landing from `position` may go at `now_ns` (m, world z):
+    /// `floor_z_m`, or `min_m` over a neighbour in the column below.
+    fn landing_z_m(&self, position: Option<[f64; 3]>, floor_z_m: f64, now_ns: u64) -> f64 {
+        let (Some((neighbours, min_m)), Some(own)) = (self.neighbours(now_ns), position) else { return floor_z_m };
+        let positions = neighbours.into_iter().map(|(p, _)| p);
+        descent_floor_m(own, positions, min_m).map_or(floor_z_m, |barred| barred.max(floor_z_m))
     }
 
     /// Feeds a motion-capture pose through the pose gate; only usable poses reach the law.
@@ -194,7 +228,8 @@ impl SupervisedController {
             Action::Land => {
                 self.law.set_failsafe_landing(true);
                 let [x, y, _] = target.position_m;
-                let floor = [x, y, ground_z - LAND_BELOW_FLOOR_M];
+                // Never down onto a neighbour: the landing stops min_m over one in the column below.
+                let floor = [x, y, self.landing_z_m(position, ground_z - LAND_BELOW_FLOOR_M, now)];
                 let landing = PositionCommand::new(header, floor, target.yaw_rad, [0.0; 3], 0, FlightPhase::Landing);
                 self.law.update(&landing, header)
             }

@@ -104,7 +104,7 @@ struct Args {
     /// Crazyflies of one Crazyradio share it): a JSON list of
     /// `{"vehicle": "cf1", "uri": "radio://0/80/2M/E7E7E7E701", "rigid_body_id": 1}`.
     /// The other flags apply to each.
-    #[arg(long, value_name = "JSON", conflicts_with_all = ["uri", "rigid_body_id"])]
+    #[arg(long, value_name = "JSON", conflicts_with_all = ["uri", "rigid_body_id", "name"])]
     fleet: Option<String>,
     #[command(flatten)]
     link: LinkArgs,
@@ -164,8 +164,11 @@ pub fn fly(args: &LinkArgs, link: Link) -> anyhow::Result<()> {
 }
 
 /// [`fly`] for several Crazyflies at once, each its own session (its log
-/// lines tagged with its vehicle) in one runtime: a failed first connect or
-/// a bus error of any ends the process.
+/// lines tagged with its vehicle) in one runtime. A session that fails (a
+/// failed first connect, a bus error) ends alone, its error logged: the
+/// others fly on, since ending them would leave their Crazyflies to the
+/// firmware watchdog, which stops the motors in the air. The process exits
+/// with status 1 once every session has ended, if any failed.
 fn fly_each(crazyflies: &[(LinkArgs, Link)]) -> anyhow::Result<()> {
     use tracing::Instrument;
     let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
@@ -176,17 +179,30 @@ fn fly_each(crazyflies: &[(LinkArgs, Link)]) -> anyhow::Result<()> {
         let mut sessions = tokio::task::JoinSet::new();
         for (args, link) in crazyflies.iter().cloned() {
             let span = tracing::info_span!("crazyflie", vehicle = %args.vehicle.name);
-            sessions.spawn_local(async move { run(&args, &link).await }.instrument(span));
+            let session = async move {
+                let ended = run(&args, &link).await;
+                if let Err(e) = &ended {
+                    tracing::error!("{e:#}");
+                }
+                ended.is_ok()
+            };
+            sessions.spawn_local(session.instrument(span));
         }
-        // The first session to fail ends them all (the rest are aborted on drop).
+        let mut failed = 0;
         while let Some(ended) = sessions.join_next().await {
-            ended.context("a Crazyflie session panicked")??;
+            match ended {
+                Ok(true) => {}
+                Ok(false) => failed += 1,
+                Err(panic) => {
+                    tracing::error!("a Crazyflie session panicked: {panic}");
+                    failed += 1;
+                }
+            }
         }
-        Ok::<_, anyhow::Error>(())
+        failed
     });
     rt.shutdown_timeout(Duration::from_millis(500));
-    if let Err(e) = result {
-        tracing::error!("{e:#}");
+    if result > 0 {
         std::process::exit(1);
     }
     Ok(())

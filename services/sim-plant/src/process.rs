@@ -128,6 +128,15 @@ pub fn main() -> anyhow::Result<()> {
     let members = args.members()?;
     let plants = members.iter().map(FleetMember::load_plant).collect::<anyhow::Result<Vec<PlantConfig>>>()?;
     let physics_hz = plants[0].physics_rate_hz;
+    // One Motive: one camera rate, so the bodies captured together go out in one frame.
+    let mocap_hz = plants[0].mocap.rate_hz;
+    if let Some((member, _)) = members.iter().zip(&plants).find(|(_, p)| p.mocap.rate_hz != mocap_hz) {
+        anyhow::bail!(
+            "--fleet: {}'s plant captures at another motion-capture rate than {}'s {mocap_hz} Hz (one Motive, one rate)",
+            member.vehicle,
+            members[0].vehicle
+        );
+    }
     if let Some((member, _)) = members.iter().zip(&plants).find(|(_, p)| p.physics_rate_hz != physics_hz) {
         anyhow::bail!(
             "--fleet: {}'s plant steps at another physics rate than {}'s {physics_hz} Hz",
