@@ -63,9 +63,12 @@ impl Fleet {
     /// Every vehicle advanced one physics step, each pushed by the downwash
     /// of the others as they were at the step's start.
     pub fn step(&mut self) -> FleetStep {
-        let forces = self.downwash_forces();
-        for (sim, force) in self.vehicles.iter_mut().zip(forces) {
-            sim.set_interaction_force(force);
+        // Only a plant with the effect feels a neighbour's wake: without one, nothing to compute.
+        if self.vehicles.len() > 1 && self.vehicles.iter().any(|sim| sim.plant().model().downwash().is_some()) {
+            let forces = self.downwash_forces();
+            for (sim, force) in self.vehicles.iter_mut().zip(forces) {
+                sim.set_interaction_force(force);
+            }
         }
         let frames = self.vehicles.iter_mut().map(Simulation::step).collect();
         FleetStep { frames, collisions: self.new_collisions() }

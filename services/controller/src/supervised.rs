@@ -227,9 +227,10 @@ impl SupervisedController {
             Action::Hold => self.law.update(&hold_command(&target, header), header),
             Action::Land => {
                 self.law.set_failsafe_landing(true);
-                let [x, y, _] = target.position_m;
-                // Never down onto a neighbour: the landing stops min_m over one in the column below.
-                let floor = [x, y, self.landing_z_m(position, ground_z - LAND_BELOW_FLOOR_M, now)];
+                let [x, y, z] = target.position_m;
+                // Never down onto a neighbour: the landing stops min_m over one in the column below;
+                // never up either (a neighbour rising under it): at most where the landing began.
+                let floor = [x, y, self.landing_z_m(position, ground_z - LAND_BELOW_FLOOR_M, now).min(z)];
                 let landing = PositionCommand::new(header, floor, target.yaw_rad, [0.0; 3], 0, FlightPhase::Landing);
                 self.law.update(&landing, header)
             }
