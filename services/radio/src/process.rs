@@ -541,7 +541,9 @@ async fn session(
                 if let Some(sp) = bus.setpoints.latest()? {
                     newest = Some(sp);
                 }
-                let decision = gate.tick(now_ns, newest.as_ref());
+                // The age is judged now, not at the tick's start: the poses above
+                // were awaited on the link, and a setpoint must be fresh when handed over.
+                let decision = gate.tick(monotonic_now_ns(), newest.as_ref());
                 match decision {
                     Outgoing::Stop => tracing::warn!(
                         "setpoints stopped (none newer than 50 ms): stop setpoint and notify_setpoint_stop sent"
