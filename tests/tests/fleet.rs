@@ -239,15 +239,12 @@ fn a_vehicle_pushed_toward_its_neighbour_at_its_height_trips_both_failsafes_with
         assert!(after < before + 0.02, "{v} climbed: {after:.3} m after the push, {before:.3} m before");
     }
     let ((_, cf1), (_, cf2)) = (tracks[0][tracks[0].len() - 1], tracks[1][tracks[1].len() - 1]);
-    assert!(cf2[2] < 0.05, "cf2 is down at the end: {cf2:?}");
-    // cf1 lands too, unless cf2 came down within 0.3 m of its column: then it waits 0.3 m over it.
+    // Both land, side by side: had cf2 come down within 0.3 m of cf1's
+    // column, cf1 would have stepped aside before landing.
     let horizontal = ((cf1[0] - cf2[0]).powi(2) + (cf1[1] - cf2[1]).powi(2)).sqrt();
     println!("pushed pair: cf1 ends at {cf1:?}, {horizontal:.3} m beside cf2 at {cf2:?}");
-    if horizontal < 0.3 {
-        assert!(cf1[2] - cf2[2] > 0.25, "cf1 came down over cf2: {cf1:?} over {cf2:?}");
-    } else {
-        assert!(cf1[2] < 0.05, "cf1 is down at the end: {cf1:?}");
-    }
+    assert!(cf1[2] < 0.05 && cf2[2] < 0.05, "both down at the end: cf1 {cf1:?}, cf2 {cf2:?}");
+    assert!(horizontal >= 0.3, "they landed {horizontal:.3} m apart");
 }
 
 /// The highest (m) `track` flies before `to_s`.
@@ -256,7 +253,7 @@ fn highest_before(track: &[(f64, [f64; 3])], to_s: f64) -> f64 {
 }
 
 #[test]
-fn a_vehicle_pushed_over_its_neighbour_holds_and_never_lands_onto_it() {
+fn a_vehicle_pushed_over_its_neighbour_holds_never_lands_onto_it_and_lands_beside_it() {
     // cf2 hovers at 0.75 m, 0.4 m east of cf1 at 0.5 m; a 50 mN push drives
     // it west, over cf1: 0.25 m above it, closer than 0.3 m.
     let (changes, tracks) = pushed_pair("fleet-stack", [0.4, 0.0], 0.75, [-0.05, 0.0, 0.0], 32);
@@ -279,5 +276,8 @@ fn a_vehicle_pushed_over_its_neighbour_holds_and_never_lands_onto_it() {
     );
     assert!(lowest_over > 0.25, "cf2 came down to {lowest_over:.3} m over cf1");
     assert!(cf1_last[2] < 0.05, "cf1 is down: {cf1_last:?}");
+    // With cf1 on the floor under it, cf2 steps aside and lands beside it.
+    let beside = ((cf2_last[0] - cf1_last[0]).powi(2) + (cf2_last[1] - cf1_last[1]).powi(2)).sqrt();
+    assert!(cf2_last[2] < 0.05 && beside >= 0.3, "cf2 ends at {cf2_last:?}, {beside:.3} m beside cf1");
     assert!(highest_from(cf2, 12.0) < highest_before(cf2, 12.0) + 0.02, "cf2 climbed");
 }

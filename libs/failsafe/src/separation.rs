@@ -1,7 +1,9 @@
 //! Separation from the neighbours of a fleet: whether one is closer than the
 //! minimum separation, whether one of those is below (then descending would
-//! close on it), and how low the vehicle may descend over the neighbours
-//! under it.
+//! close on it), how low the vehicle may descend over the neighbours under
+//! it, and where beside them it may land instead.
+
+use crate::geofence::Geofence;
 
 /// A neighbour counts as below only this much lower, m: at about one height
 /// millimetres of noise must not decide which vehicle holds.
@@ -69,9 +71,110 @@ pub fn descent_floor_m(own: [f64; 3], neighbours: impl IntoIterator<Item = [f64;
         .reduce(f64::max)
 }
 
+/// How much farther than the separation a sidestep goes, m, and how far
+/// inside the fence it stays: the lateral tracking error (millimetres in a
+/// hover, a few centimetres in a step) must not carry the landing back into
+/// the barred column or out of the box.
+pub const SIDESTEP_MARGIN_M: f64 = 0.05;
+
+/// Bearings a sidestep is searched on, evenly spaced from world +x.
+const SIDESTEP_BEARINGS: usize = 16;
+
+/// Radial step of the sidestep search, m.
+const SIDESTEP_STEP_M: f64 = 0.01;
+
+/// Where a vehicle at `own` (m, world ENU) whose column is barred by a
+/// neighbour below can land instead: the nearest point (world x and y, m)
+/// at least `min_m` plus [`SIDESTEP_MARGIN_M`] horizontally from every
+/// neighbour (so its column is clear of all of them), inside `fence` by the
+/// margin when one is given, and reached by a level straight path that comes
+/// no closer than `min_m` to a neighbour at its height or above (one lower
+/// by more than [`LEVEL_BAND_M`] is passed over, as the vehicle already
+/// waits over it). Searched on 16 bearings in 1 cm steps out to three times
+/// `min_m`; `None` when there is no such point (the vehicle waits where it is).
+pub fn sidestep(own: [f64; 3], neighbours: &[[f64; 3]], min_m: f64, fence: Option<&Geofence>) -> Option<[f64; 2]> {
+    let clear_by = min_m + SIDESTEP_MARGIN_M;
+    let column_clear =
+        |x: f64, y: f64| neighbours.iter().all(|p| (p[0] - x).powi(2) + (p[1] - y).powi(2) >= clear_by * clear_by);
+    let inside = |x: f64, y: f64| {
+        fence.is_none_or(|f| {
+            [x, y]
+                .iter()
+                .enumerate()
+                .all(|(i, v)| *v >= f.min_m[i] + SIDESTEP_MARGIN_M && *v <= f.max_m[i] - SIDESTEP_MARGIN_M)
+        })
+    };
+    let in_the_way: Vec<&[f64; 3]> = neighbours.iter().filter(|p| own[2] - p[2] <= LEVEL_BAND_M).collect();
+    let path_clear = |x: f64, y: f64| {
+        let length = (x - own[0]).hypot(y - own[1]);
+        let samples = (length / SIDESTEP_STEP_M).ceil().max(1.0) as usize;
+        (0..=samples).all(|k| {
+            let f = k as f64 / samples as f64;
+            let point = [own[0] + f * (x - own[0]), own[1] + f * (y - own[1]), own[2]];
+            in_the_way.iter().all(|p| (0..3).map(|i| (p[i] - point[i]).powi(2)).sum::<f64>() >= min_m * min_m)
+        })
+    };
+    let steps = (3.0 * min_m / SIDESTEP_STEP_M).ceil() as usize;
+    (1..=steps).find_map(|n| {
+        let radius = n as f64 * SIDESTEP_STEP_M;
+        (0..SIDESTEP_BEARINGS).find_map(|b| {
+            let bearing = std::f64::consts::TAU * b as f64 / SIDESTEP_BEARINGS as f64;
+            let (x, y) = (own[0] + radius * bearing.cos(), own[1] + radius * bearing.sin());
+            (column_clear(x, y) && inside(x, y) && path_clear(x, y)).then_some([x, y])
+        })
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn horizontal(a: [f64; 2], b: [f64; 3]) -> f64 {
+        (a[0] - b[0]).hypot(a[1] - b[1])
+    }
+
+    #[test]
+    fn a_sidestep_clears_the_column_by_the_margin_going_the_shortest_way() {
+        // Waiting 0.3 m over a neighbour on the floor, 0.1 m west of it.
+        let own = [0.0, 0.0, 0.32];
+        let under = [-0.1, 0.0, 0.02];
+        let spot = sidestep(own, &[under], 0.3, None).unwrap();
+        assert!(horizontal(spot, under) >= 0.35 - 1e-9, "{spot:?}");
+        assert!(spot[0] > 0.0 && spot[1].abs() < 1e-9, "away from it, east: {spot:?}");
+        assert!((spot[0] - 0.25).abs() < 0.011, "the shortest way, 0.25 m: {spot:?}");
+        assert_eq!(descent_floor_m([spot[0], spot[1], own[2]], [under], 0.3), None, "the column there is free");
+    }
+
+    #[test]
+    fn a_sidestep_stays_inside_the_fence_and_clear_of_the_other_neighbours() {
+        let own = [0.9, 0.0, 0.32];
+        let under = [0.9, 0.0, 0.02];
+        let fence =
+            Geofence { min_m: [-1.0, -1.0, -0.1], max_m: [1.0, 1.0, 1.5], hard_margin_m: 0.3, max_speed_m_s: 1.0 };
+        // The wall east of it, a neighbour level with it to the north.
+        let level = [0.9, 0.5, 0.32];
+        let spot = sidestep(own, &[under, level], 0.3, Some(&fence)).unwrap();
+        assert!(fence.contains([spot[0], spot[1], 0.0]) && spot[0] <= 0.95 + 1e-9, "{spot:?}");
+        for p in [under, level] {
+            assert!(horizontal(spot, p) >= 0.35 - 1e-9, "{spot:?} beside {p:?}");
+        }
+        assert!(spot[1] < 0.0 || spot[0] < 0.9, "not toward the level neighbour: {spot:?}");
+        // Boxed in: a fence too small to leave the column.
+        let small = Geofence { min_m: [0.7, -0.2, -0.1], max_m: [1.1, 0.2, 1.5], ..fence };
+        assert_eq!(sidestep(own, &[under], 0.3, Some(&small)), None);
+    }
+
+    #[test]
+    fn a_sidestep_never_passes_within_the_separation_of_a_neighbour_at_its_height() {
+        // The only open side is east, but a neighbour level with it hovers
+        // there, 0.31 m away: the path would close on it.
+        let own = [0.0, 0.0, 0.32];
+        let under = [0.0, 0.0, 0.02];
+        let fence =
+            Geofence { min_m: [-0.1, -0.1, -0.1], max_m: [2.0, 0.1, 1.5], hard_margin_m: 0.3, max_speed_m_s: 1.0 };
+        assert_eq!(sidestep(own, &[under, [0.31, 0.0, 0.32]], 0.3, Some(&fence)), None);
+        assert!(sidestep(own, &[under], 0.3, Some(&fence)).is_some_and(|s| s[0] >= 0.35 - 1e-9));
+    }
 
     #[test]
     fn a_close_neighbour_below_holds_one_beside_or_above_lands() {

@@ -7,7 +7,8 @@
 //! or motors off.
 
 use failsafe::{
-    descent_floor_m, Action, Decision, FenceState, Geofence, Inputs, OperatorRequest, SeparationState, Supervisor,
+    descent_floor_m, sidestep, Action, Decision, FenceState, Geofence, Inputs, OperatorRequest, SeparationState,
+    Supervisor,
 };
 use ipc_types::{FailsafeState, FlightPhase, Pose, PositionCommand, SampleHeader};
 use vehicle::VehicleParams;
@@ -50,8 +51,14 @@ pub struct SupervisedOutput {
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Target {
     since_ns: u64,
+    /// World ENU, m. A landing whose column is barred moves x and y to a
+    /// sidestep beside its neighbours.
     position_m: [f64; 3],
     yaw_rad: f64,
+    /// The lowest the vehicle has been since the action began, m, world z:
+    /// a landing barred by a neighbour below never commands more (one rising
+    /// under the vehicle holds it where it is instead of lifting it).
+    lowest_z_m: f64,
 }
 
 /// The supervised position controller.
@@ -147,12 +154,38 @@ impl SupervisedController {
         SeparationState::of(own, neighbours, min_m)
     }
 
-    /// How low a landing from `position` may go at `now_ns` (m, world z):
-    /// `floor_z_m`, or `min_m` over a neighbour in the column below.
-    fn landing_z_m(&self, position: Option<[f64; 3]>, floor_z_m: f64, now_ns: u64) -> f64 {
-        let (Some((neighbours, min_m)), Some(own)) = (self.neighbours(now_ns), position) else { return floor_z_m };
-        let positions = neighbours.into_iter().map(|(p, _)| p);
-        descent_floor_m(own, positions, min_m).map_or(floor_z_m, |barred| barred.max(floor_z_m))
+    /// The landing command stamped `header` from `position` toward `floor_z_m`
+    /// (m, world z) for the landing `target`, which it updates. Never down
+    /// onto a neighbour: over one in the column below it goes no lower than
+    /// `min_m` over it and moves sideways to the nearest clear spot
+    /// ([`sidestep`], inside the fence), then lands there; none found, it
+    /// waits. Never up: a bar above the lowest the vehicle has been holds it there.
+    fn landing_command(
+        &mut self,
+        target: &mut Target,
+        position: Option<[f64; 3]>,
+        floor_z_m: f64,
+        header: SampleHeader,
+    ) -> PositionCommand {
+        let mut z = floor_z_m;
+        if let Some(own) = position {
+            target.lowest_z_m = target.lowest_z_m.min(own[2]);
+        }
+        if let (Some((neighbours, min_m)), Some(own)) = (self.neighbours(header.timestamp_ns), position) {
+            let positions: Vec<[f64; 3]> = neighbours.into_iter().map(|(p, _)| p).collect();
+            if let Some(barred) = descent_floor_m(own, positions.iter().copied(), min_m) {
+                z = barred.max(floor_z_m).min(target.lowest_z_m);
+                let [x, y, _] = target.position_m;
+                if descent_floor_m([x, y, own[2]], positions.iter().copied(), min_m).is_some() {
+                    if let Some([sx, sy]) = sidestep(own, &positions, min_m, self.geofence.as_ref()) {
+                        target.position_m = [sx, sy, target.position_m[2]];
+                    }
+                }
+            }
+        }
+        self.target = Some(*target);
+        let [x, y, _] = target.position_m;
+        PositionCommand::new(header, [x, y, z], target.yaw_rad, [0.0; 3], 0, FlightPhase::Landing)
     }
 
     /// Feeds a motion-capture pose through the pose gate; only usable poses reach the law.
@@ -215,7 +248,7 @@ impl SupervisedController {
         let frozen = self.newest_pose_unusable || pose_age.is_none_or(|a| a as f64 * 1e-9 > limits.pose_freeze_after_s);
         self.law.set_adaptation_frozen(frozen);
         let mission = command.copied().unwrap_or_default();
-        let target = self.target_for(&decision, &mission);
+        let mut target = self.target_for(&decision, &mission);
         let control = match decision.action {
             Action::None => {
                 // Never take off without a usable pose.
@@ -227,11 +260,7 @@ impl SupervisedController {
             Action::Hold => self.law.update(&hold_command(&target, header), header),
             Action::Land => {
                 self.law.set_failsafe_landing(true);
-                let [x, y, z] = target.position_m;
-                // Never down onto a neighbour: the landing stops min_m over one in the column below;
-                // never up either (a neighbour rising under it): at most where the landing began.
-                let floor = [x, y, self.landing_z_m(position, ground_z - LAND_BELOW_FLOOR_M, now).min(z)];
-                let landing = PositionCommand::new(header, floor, target.yaw_rad, [0.0; 3], 0, FlightPhase::Landing);
+                let landing = self.landing_command(&mut target, position, ground_z - LAND_BELOW_FLOOR_M, header);
                 self.law.update(&landing, header)
             }
             Action::BlindDescent => {
@@ -263,7 +292,12 @@ impl SupervisedController {
             Some(target) if target.since_ns == decision.since_ns => target,
             _ => {
                 let position_m = self.law.pose().map_or(mission.position_m, |p| p.position_m);
-                let target = Target { since_ns: decision.since_ns, position_m, yaw_rad: mission.yaw_rad };
+                let target = Target {
+                    since_ns: decision.since_ns,
+                    position_m,
+                    yaw_rad: mission.yaw_rad,
+                    lowest_z_m: position_m[2],
+                };
                 self.target = Some(target);
                 target
             }
@@ -485,6 +519,90 @@ mod tests {
         let push = sim_plant::effects::Push { force_n: [0.0, 0.0, lift], start_s: 9.0, duration_s: 20.0 };
         plant.effects.push(sim_plant::effects::Effect::Push(push));
         plant
+    }
+
+    /// Hovers at 0.5 m at the origin (take-off at 1 s), a neighbour resting
+    /// on the floor at `neighbour_xy` (m) from 5 s and the battery going flat
+    /// at 8 s, inside `geofence` if given. Returns the true track (s, world
+    /// ENU m) from the battery's fault on and the neighbour's position.
+    fn battery_landing_over_a_landed_neighbour(
+        neighbour_xy: [f64; 2],
+        geofence: Option<Geofence>,
+    ) -> (Vec<(f64, [f64; 3])>, [f64; 3]) {
+        let plant = PlantConfig::thesis_default();
+        let ground = plant.floor_z_m + plant.vehicle.geometry.contact_offset_m;
+        let neighbour = [neighbour_xy[0], neighbour_xy[1], ground];
+        let mut controller = SupervisedController::new(
+            ControllerConfig::thesis(),
+            ControllerChoice::MracRbf,
+            &plant.vehicle,
+            ground,
+            geofence,
+        )
+        .with_separation(0.3, vec![false]);
+        let mut sim = Simulation::new(&plant, Start::OnFloor { x: 0.0, y: 0.0, yaw: 0.0 }, 7);
+        let mut track = Vec::new();
+        for step in 0..40_000u64 {
+            let t = sim.time_s();
+            if step % 5 == 0 {
+                let header = SampleHeader::new(sim.time_ns(), step);
+                // It landed there while this vehicle hovered 0.5 m up.
+                if t >= 5.0 {
+                    let neighbour_pose = Pose::new(header, neighbour, [1.0, 0.0, 0.0, 0.0], 2, true, 0.005);
+                    controller.observe_neighbour(0, &neighbour_pose);
+                }
+                let (phase, z) =
+                    if t < 1.0 { (FlightPhase::Idle, ground) } else { (FlightPhase::TakingOff, ground + 0.5) };
+                let command = PositionCommand::new(header, [0.0, 0.0, z], 0.0, [0.0; 3], 1, phase);
+                let battery_v = Some(if t < 8.0 { 3.9 } else { 3.0 });
+                let out =
+                    controller.update(Some(&command), header, &ExternalInputs { battery_v, ..Default::default() });
+                let sp = out.control.setpoint;
+                sim.set_command(attitude_lqr::AttitudeCommand {
+                    euler: [sp.roll_rad, sp.pitch_rad, sp.yaw_rad],
+                    thrust_pwm: sp.thrust_pwm,
+                });
+            }
+            if let Some(frame) = sim.step() {
+                controller.observe_pose(&pose_of(&frame, step));
+            }
+            if t >= 8.0 {
+                let p = sim.plant().state().flight.position;
+                track.push((t, [p.x, p.y, p.z]));
+            }
+        }
+        (track, neighbour)
+    }
+
+    #[test]
+    fn a_landing_over_a_landed_neighbour_steps_aside_inside_the_fence_and_lands_never_onto_it_nor_climbing() {
+        let fence =
+            Geofence { min_m: [-0.5, -0.5, -0.1], max_m: [0.5, 0.5, 1.5], hard_margin_m: 0.3, max_speed_m_s: 1.0 };
+        // Right under it, and 0.1 m west of it with the fence's wall 0.5 m east.
+        for (neighbour_xy, fence) in [([0.0, 0.0], None), ([-0.1, 0.0], Some(fence))] {
+            let (track, neighbour) = battery_landing_over_a_landed_neighbour(neighbour_xy, fence);
+            let (_, last) = track[track.len() - 1];
+            let beside = |p: [f64; 3]| (p[0] - neighbour[0]).hypot(p[1] - neighbour[1]);
+            let lowest_over = track
+                .iter()
+                .filter(|(_, p)| beside(*p) < 0.3)
+                .map(|(_, p)| p[2] - neighbour[2])
+                .fold(f64::INFINITY, f64::min);
+            let began = track[0].1[2];
+            let highest = track.iter().map(|(_, p)| p[2]).fold(f64::MIN, f64::max);
+            println!(
+                "neighbour at {neighbour_xy:?}: landed at {last:?}, {:.3} m beside it; \
+                 never lower than {lowest_over:.3} m over it in its column; highest {highest:.3} m, began at {began:.3}",
+                beside(last)
+            );
+            assert!(last[2] < 0.03, "on the floor at the end: {last:?}");
+            assert!(beside(last) >= 0.3, "landed {:.3} m beside the neighbour", beside(last));
+            assert!(lowest_over > 0.27, "came down to {lowest_over:.3} m over the neighbour");
+            assert!(highest < began + 0.02, "climbed to {highest:.3} m from {began:.3}");
+            if let Some(fence) = fence {
+                assert!(track.iter().all(|(_, p)| fence.contains(*p)), "left the fence");
+            }
+        }
     }
 
     #[test]
