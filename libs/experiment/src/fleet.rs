@@ -37,9 +37,14 @@ pub struct FleetTrace {
 /// mission holds its last command); `progress` is called with the simulated
 /// seconds flown about once per simulated second, `observe` with each
 /// vehicle's index and every motion-capture frame of it as it is delivered.
-/// The members must be at least one, with distinct names and one physics rate.
+/// With `min_separation_m` (m between centres, a fleet's `separation.min_m`)
+/// each controller's failsafe watches the others' frames as the controller
+/// processes do (a vehicle at one height with another whose name sorts
+/// first gives way). The members must be at least one, with distinct names
+/// and one physics rate.
 pub fn fly_fleet(
     members: &[FleetMember],
+    min_separation_m: Option<f64>,
     mut progress: impl FnMut(f64),
     mut observe: impl FnMut(usize, &FrameRecord),
 ) -> anyhow::Result<FleetTrace> {
@@ -61,7 +66,19 @@ pub fn fly_fleet(
     let sims =
         members.iter().map(|m| Simulation::new(m.setup.plant, Pilot::start(m.start_xy_m), m.setup.seed)).collect();
     let mut fleet = Fleet::new(sims, touching_distance_m(members.iter().map(|m| &m.setup.plant.vehicle)));
-    let mut pilots: Vec<Pilot> = members.iter().map(|m| Pilot::new(&m.setup, m.start_xy_m)).collect();
+    let mut pilots: Vec<Pilot> = members
+        .iter()
+        .map(|m| {
+            let pilot = Pilot::new(&m.setup, m.start_xy_m);
+            match min_separation_m {
+                Some(min_m) if members.len() > 1 => {
+                    let gives_way = members.iter().filter(|n| n.name != m.name).map(|n| n.name > m.name).collect();
+                    pilot.with_separation(min_m, gives_way)
+                }
+                _ => pilot,
+            }
+        })
+        .collect();
     let total_steps = members.iter().map(|m| mission_steps(&m.setup)).max().unwrap_or(0);
     let mut collisions = Vec::new();
     for step in 0..total_steps {
@@ -71,6 +88,15 @@ pub fn fly_fleet(
         }
         let stepped = fleet.step();
         collisions.extend(stepped.collisions);
+        if min_separation_m.is_some() {
+            for (j, frame) in stepped.frames.iter().enumerate() {
+                let Some(frame) = frame else { continue };
+                for (i, pilot) in pilots.iter_mut().enumerate().filter(|(i, _)| *i != j) {
+                    // Vehicle i's neighbours are the others in fleet order.
+                    pilot.observe_neighbour(if j < i { j } else { j - 1 }, frame);
+                }
+            }
+        }
         for (i, ((pilot, sim), delivered)) in
             pilots.iter_mut().zip(fleet.vehicles_mut()).zip(stepped.frames).enumerate()
         {
@@ -87,6 +113,7 @@ pub fn fly_fleet(
 mod tests {
     use super::*;
     use controller::{ControllerChoice, ControllerConfig};
+    use ipc_types::FailsafeAction as Action;
     use sim_plant::effects::{Downwash, Effect};
     use sim_plant::plant_file::PlantConfig;
     use waypointer::Mission;
@@ -122,7 +149,7 @@ mod tests {
             member("cf3", &plant, &aside, [-0.5, 1.0]),
         ];
         let mut frames = [0usize; 3];
-        let flown = fly_fleet(&members, |_| {}, |i, _| frames[i] += 1).unwrap();
+        let flown = fly_fleet(&members, None, |_| {}, |i, _| frames[i] += 1).unwrap();
         assert!(flown.collisions.is_empty(), "{:?}", flown.collisions);
         assert!(frames.iter().all(|&n| (n as f64 - 16.5 * plant.mocap.rate_hz).abs() <= 2.0), "{frames:?}");
         let ground = plant.floor_z_m + plant.vehicle.geometry.contact_offset_m;
@@ -133,7 +160,7 @@ mod tests {
             assert!((p[2] - ground - goal[2]).abs() < 0.02, "cf{}: {p:?}", i + 1);
         }
         // Alone, cf2 hovers at 0.4 m on less thrust than under cf1's wake.
-        let alone = fly_fleet(&members[1..2], |_| {}, |_, _| {}).unwrap();
+        let alone = fly_fleet(&members[1..2], None, |_| {}, |_, _| {}).unwrap();
         let thrust = |trace: &FlightTrace| trace.samples.last().unwrap().thrust_pwm;
         assert!(
             thrust(&flown.traces[1]) > 1.03 * thrust(&alone.traces[0]),
@@ -144,15 +171,59 @@ mod tests {
     }
 
     #[test]
+    fn with_a_separation_the_failsafes_watch_the_fleet_as_the_processes_do() {
+        // cf2 hovers at 0.75 m, 0.4 m east of cf1 at 0.5 m; from 8 s a 50 mN
+        // push drives it west, over cf1 (tests/tests/fleet.rs, in lockstep).
+        let plant = PlantConfig::thesis_default();
+        let mut pushed = plant.clone();
+        let push = sim_plant::effects::Push { force_n: [-0.05, 0.0, 0.0], start_s: 8.0, duration_s: 2.0 };
+        pushed.effects.push(Effect::Push(push));
+        let (low, high) = (hover(0.5, [0.0, 0.0]), hover(0.75, [0.4, 0.0]));
+        let mut members = [member("cf1", &plant, &low, [0.0, 0.0]), member("cf2", &pushed, &high, [0.4, 0.0])];
+        for m in &mut members {
+            m.setup.choice = ControllerChoice::MracRbf;
+        }
+        let actions = |trace: &FlightTrace| {
+            let mut changes: Vec<Action> = Vec::new();
+            for s in &trace.samples {
+                if changes.last() != Some(&s.failsafe) {
+                    changes.push(s.failsafe);
+                }
+            }
+            changes
+        };
+        let blind = fly_fleet(&members, None, |_| {}, |_, _| {}).unwrap();
+        assert!(blind.traces.iter().all(|t| actions(t) == [Action::None]), "no watch, no action");
+        let watched = fly_fleet(&members, Some(0.3), |_| {}, |_, _| {}).unwrap();
+        assert!(watched.collisions.is_empty(), "{:?}", watched.collisions);
+        assert_eq!(actions(&watched.traces[0]), [Action::None, Action::Land], "cf1, below, lands");
+        assert_eq!(actions(&watched.traces[1]), [Action::None, Action::Hold, Action::Land], "cf2 holds, then lands");
+        let (cf1, cf2) = (&watched.traces[0].samples, &watched.traces[1].samples);
+        let after_the_push = |t_s: f64| t_s > 10.0;
+        // The push itself carries cf2 over cf1 0.25 m up; from its end on, never lower.
+        let over: Vec<f64> = cf1
+            .iter()
+            .zip(cf2)
+            .filter(|(a, b)| {
+                let (t_s, a, b) = (a.t_s, a.true_position_m, b.true_position_m);
+                after_the_push(t_s) && (a[0] - b[0]).hypot(a[1] - b[1]) < 0.3
+            })
+            .map(|(a, b)| b.true_position_m[2] - a.true_position_m[2])
+            .collect();
+        let lowest_over = over.iter().copied().fold(f64::INFINITY, f64::min);
+        assert!(lowest_over > 0.25, "cf2 came down to {lowest_over:.3} m over cf1");
+    }
+
+    #[test]
     fn a_fleet_refuses_two_vehicles_of_one_name_and_plants_at_other_rates() {
         let plant = PlantConfig::thesis_default();
         let mission = hover(0.3, [0.0, 0.0]);
         let twice = [member("cf1", &plant, &mission, [0.0, 0.0]), member("cf1", &plant, &mission, [1.0, 0.0])];
-        let err = fly_fleet(&twice, |_| {}, |_, _| {}).unwrap_err().to_string();
+        let err = fly_fleet(&twice, None, |_| {}, |_, _| {}).unwrap_err().to_string();
         assert!(err.contains("two vehicles of the fleet are called `cf1`"), "{err}");
         let faster = PlantConfig { physics_rate_hz: 2000, ..plant.clone() };
         let mixed = [member("cf1", &plant, &mission, [0.0, 0.0]), member("cf2", &faster, &mission, [1.0, 0.0])];
-        let err = fly_fleet(&mixed, |_| {}, |_, _| {}).unwrap_err().to_string();
+        let err = fly_fleet(&mixed, None, |_| {}, |_, _| {}).unwrap_err().to_string();
         assert!(err.contains("cf2 simulates at 2000 Hz and cf1 at 1000 Hz"), "{err}");
     }
 }

@@ -222,6 +222,20 @@ impl Pilot {
         }
     }
 
+    /// These loops with the failsafe watching the fleet's other vehicles, as
+    /// the controller process does ([`SupervisedController::with_separation`]):
+    /// `min_m` (m between centres) and whether each neighbour gives way at
+    /// one height, fed by [`Pilot::observe_neighbour`].
+    pub(crate) fn with_separation(mut self, min_m: f64, gives_way: Vec<bool>) -> Self {
+        self.controller = self.controller.with_separation(min_m, gives_way);
+        self
+    }
+
+    /// Neighbour `index`'s motion-capture `frame`, as its pose stream delivers it.
+    pub(crate) fn observe_neighbour(&mut self, index: usize, frame: &MocapSample) {
+        self.controller.observe_neighbour(index, &pose_from(frame, 0));
+    }
+
     /// Before physics step `step` of `sim`: the waypointer's command and the
     /// controller's deadline, when due.
     pub(crate) fn before_physics(&mut self, step: u64, sim: &mut Simulation) {

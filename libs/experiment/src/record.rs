@@ -138,12 +138,19 @@ pub struct FleetRecording {
     pub collisions: Vec<Collision>,
 }
 
-/// Flies `members` in one airspace and writes every vehicle's streams, under
-/// its name, into one MCAP recording at `path` (each vehicle's logged voltage
-/// noise seeded by its own seed); `progress` receives the simulated seconds flown.
-pub fn record_fleet(members: &[FleetMember], path: &Path, progress: impl FnMut(f64)) -> anyhow::Result<FleetRecording> {
+/// Flies `members` in one airspace, each failsafe watching the others for
+/// `min_separation_m` when given ([`fly_fleet`]), and writes every vehicle's
+/// streams, under its name, into one MCAP recording at `path` (each vehicle's
+/// logged voltage noise seeded by its own seed); `progress` receives the
+/// simulated seconds flown.
+pub fn record_fleet(
+    members: &[FleetMember],
+    min_separation_m: Option<f64>,
+    path: &Path,
+    progress: impl FnMut(f64),
+) -> anyhow::Result<FleetRecording> {
     let mut logs: Vec<FrameLog> = members.iter().map(|m| FrameLog::new(m.setup.seed)).collect();
-    let flown = fly_fleet(members, progress, |i, r| logs[i].push(r))?;
+    let flown = fly_fleet(members, min_separation_m, progress, |i, r| logs[i].push(r))?;
     let named: Vec<(&str, &FrameLog)> = members.iter().map(|m| m.name.as_str()).zip(&logs).collect();
     write_mcap(path, &named)?;
     let vehicles = members

@@ -69,7 +69,9 @@ fn record(truth: &str, dir: &Path) -> PathBuf {
         })
         .collect();
     let path = dir.join("fleet.mcap");
-    let recording = record_fleet(&members, &path, |_| {}).unwrap();
+    // The fleet file's separation (deploy/fleets/downwash.toml): the 0.4 m
+    // stack keeps it, and the failsafes watch it as in a launch.
+    let recording = record_fleet(&members, Some(0.3), &path, |_| {}).unwrap();
     assert!(recording.collisions.is_empty(), "{:?}", recording.collisions);
     path
 }

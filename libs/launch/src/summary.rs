@@ -115,14 +115,14 @@ pub struct Summary {
 }
 
 /// The lockstep flights of `profile`'s vehicles, by name: each airspace
-/// flown together (`experiment::fly_fleet`, so a fleet's downwash and
-/// starting places are the multi-process flight's), each vehicle from its
-/// initial position.
+/// flown together (`experiment::fly_fleet`, so a fleet's downwash, starting
+/// places and separation watch are the multi-process flight's), each vehicle
+/// from its initial position.
 pub fn lockstep_flights(profile: &Profile) -> anyhow::Result<BTreeMap<String, FlightTrace>> {
     let mut flights = BTreeMap::new();
     for airspace in profile.airspaces() {
         let members: Vec<FleetMember> = airspace.iter().map(|v| v.lockstep_member(0)).collect();
-        let flown = fly_fleet(&members, |_| {}, |_, _| {})?;
+        let flown = fly_fleet(&members, profile.separation.as_ref().map(|s| s.min_m), |_| {}, |_, _| {})?;
         flights.extend(airspace.iter().map(|v| v.name.clone()).zip(flown.traces));
     }
     Ok(flights)

@@ -174,7 +174,8 @@ fn record_fleet_flights(fleet_file: &Path, flights: u32, out: &Path) -> anyhow::
         let members: Vec<FleetMember> = profile.vehicles.iter().map(|v| v.lockstep_member(u64::from(index))).collect();
         let done = longest * f64::from(index);
         let progress = |t: f64| bar.set_position((done + t) as u64);
-        recordings.push(record_fleet(&members, &log_path(out, index, LogFormat::Mcap), progress)?);
+        let min_separation_m = profile.separation.as_ref().map(|s| s.min_m);
+        recordings.push(record_fleet(&members, min_separation_m, &log_path(out, index, LogFormat::Mcap), progress)?);
     }
     bar.finish_and_clear();
     let names: Vec<&str> = profile.vehicles.iter().map(|v| v.name.as_str()).collect();
