@@ -239,8 +239,7 @@ fn a_vehicle_pushed_toward_its_neighbour_at_its_height_trips_both_failsafes_with
         assert!(after < before + 0.02, "{v} climbed: {after:.3} m after the push, {before:.3} m before");
     }
     let ((_, cf1), (_, cf2)) = (tracks[0][tracks[0].len() - 1], tracks[1][tracks[1].len() - 1]);
-    // Both land, side by side: had cf2 come down within 0.3 m of cf1's
-    // column, cf1 would have stepped aside before landing.
+    // Both land, at least min_m apart (cf1 steps aside first if cf2 came down in its column).
     let horizontal = ((cf1[0] - cf2[0]).powi(2) + (cf1[1] - cf2[1]).powi(2)).sqrt();
     println!("pushed pair: cf1 ends at {cf1:?}, {horizontal:.3} m beside cf2 at {cf2:?}");
     assert!(cf1[2] < 0.05 && cf2[2] < 0.05, "both down at the end: cf1 {cf1:?}, cf2 {cf2:?}");

@@ -170,6 +170,17 @@ mod tests {
         );
     }
 
+    /// The failsafe actions `trace` went through, in order.
+    fn actions(trace: &FlightTrace) -> Vec<Action> {
+        let mut changes: Vec<Action> = Vec::new();
+        for s in &trace.samples {
+            if changes.last() != Some(&s.failsafe) {
+                changes.push(s.failsafe);
+            }
+        }
+        changes
+    }
+
     #[test]
     fn with_a_separation_the_failsafes_watch_the_fleet_as_the_processes_do() {
         // cf2 hovers at 0.75 m, 0.4 m east of cf1 at 0.5 m; from 8 s a 50 mN
@@ -183,15 +194,6 @@ mod tests {
         for m in &mut members {
             m.setup.choice = ControllerChoice::MracRbf;
         }
-        let actions = |trace: &FlightTrace| {
-            let mut changes: Vec<Action> = Vec::new();
-            for s in &trace.samples {
-                if changes.last() != Some(&s.failsafe) {
-                    changes.push(s.failsafe);
-                }
-            }
-            changes
-        };
         let blind = fly_fleet(&members, None, |_| {}, |_, _| {}).unwrap();
         assert!(blind.traces.iter().all(|t| actions(t) == [Action::None]), "no watch, no action");
         let watched = fly_fleet(&members, Some(0.3), |_| {}, |_, _| {}).unwrap();
@@ -212,6 +214,34 @@ mod tests {
             .collect();
         let lowest_over = over.iter().copied().fold(f64::INFINITY, f64::min);
         assert!(lowest_over > 0.25, "cf2 came down to {lowest_over:.3} m over cf1");
+    }
+
+    #[test]
+    fn at_one_height_the_vehicle_whose_name_sorts_first_holds_and_the_other_lands() {
+        // Three at 0.5 m; from 8 s a 45 mN push drives cf3 west at cf2, 0.5 m
+        // away; cf1 hovers 1 m beyond cf2. Every neighbour index and give-way
+        // flag shows: cf2 holds (it sorts first of the pair), cf3 lands, cf1
+        // does nothing.
+        let plant = PlantConfig::thesis_default();
+        let mut pushed = plant.clone();
+        let push = sim_plant::effects::Push { force_n: [-0.045, 0.0, 0.0], start_s: 8.0, duration_s: 2.0 };
+        pushed.effects.push(Effect::Push(push));
+        let missions = [hover(0.5, [-1.0, 0.0]), hover(0.5, [0.0, 0.0]), hover(0.5, [0.5, 0.0])];
+        let mut members = [
+            member("cf1", &plant, &missions[0], [-1.0, 0.0]),
+            member("cf2", &plant, &missions[1], [0.0, 0.0]),
+            member("cf3", &pushed, &missions[2], [0.5, 0.0]),
+        ];
+        for m in &mut members {
+            m.setup.choice = ControllerChoice::MracRbf;
+        }
+        let flown = fly_fleet(&members, Some(0.3), |_| {}, |_, _| {}).unwrap();
+        assert!(flown.collisions.is_empty(), "{:?}", flown.collisions);
+        let changes: Vec<Vec<Action>> = flown.traces.iter().map(actions).collect();
+        assert_eq!(
+            changes,
+            [vec![Action::None], vec![Action::None, Action::Hold, Action::Land], vec![Action::None, Action::Land]]
+        );
     }
 
     #[test]

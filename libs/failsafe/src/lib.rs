@@ -25,5 +25,7 @@ pub use blind_descent::{BlindDescent, BlindDescentParams};
 pub use geofence::{FenceState, Geofence};
 pub use ipc_types::{FailsafeAction as Action, FailsafeReason as Reason};
 pub use limits::{FailsafeLimits, InvalidLimit};
-pub use separation::{descent_floor_m, sidestep, SeparationState, LEVEL_BAND_M, SIDESTEP_MARGIN_M};
+pub use separation::{
+    descent_floor_m, landing_spot_clear, level_path_clear, sidestep, SeparationState, LEVEL_BAND_M, SIDESTEP_MARGIN_M,
+};
 pub use supervisor::{Decision, Inputs, OperatorRequest, Supervisor};

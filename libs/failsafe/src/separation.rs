@@ -83,44 +83,61 @@ const SIDESTEP_BEARINGS: usize = 16;
 /// Radial step of the sidestep search, m.
 const SIDESTEP_STEP_M: f64 = 0.01;
 
-/// Where a vehicle at `own` (m, world ENU) whose column is barred by a
-/// neighbour below can land instead: the nearest point (world x and y, m)
-/// at least `min_m` plus [`SIDESTEP_MARGIN_M`] horizontally from every
-/// neighbour (so its column is clear of all of them), inside `fence` by the
-/// margin when one is given, and reached by a level straight path that comes
-/// no closer than `min_m` to a neighbour at its height or above (one lower
-/// by more than [`LEVEL_BAND_M`] is passed over, as the vehicle already
-/// waits over it). Searched on 16 bearings in 1 cm steps out to three times
-/// `min_m`; `None` when there is no such point (the vehicle waits where it is).
-pub fn sidestep(own: [f64; 3], neighbours: &[[f64; 3]], min_m: f64, fence: Option<&Geofence>) -> Option<[f64; 2]> {
+/// Whether a vehicle may land at `spot` (world x and y, m): at least
+/// `min_m` plus [`SIDESTEP_MARGIN_M`] horizontally from every neighbour
+/// (m, world ENU), so the column over it is clear of all of them, and
+/// inside `fence` by the margin when one is given.
+pub fn landing_spot_clear(spot: [f64; 2], neighbours: &[[f64; 3]], min_m: f64, fence: Option<&Geofence>) -> bool {
     let clear_by = min_m + SIDESTEP_MARGIN_M;
     let column_clear =
-        |x: f64, y: f64| neighbours.iter().all(|p| (p[0] - x).powi(2) + (p[1] - y).powi(2) >= clear_by * clear_by);
-    let inside = |x: f64, y: f64| {
-        fence.is_none_or(|f| {
-            [x, y]
-                .iter()
-                .enumerate()
-                .all(|(i, v)| *v >= f.min_m[i] + SIDESTEP_MARGIN_M && *v <= f.max_m[i] - SIDESTEP_MARGIN_M)
-        })
-    };
-    let in_the_way: Vec<&[f64; 3]> = neighbours.iter().filter(|p| own[2] - p[2] <= LEVEL_BAND_M).collect();
-    let path_clear = |x: f64, y: f64| {
-        let length = (x - own[0]).hypot(y - own[1]);
-        let samples = (length / SIDESTEP_STEP_M).ceil().max(1.0) as usize;
-        (0..=samples).all(|k| {
-            let f = k as f64 / samples as f64;
-            let point = [own[0] + f * (x - own[0]), own[1] + f * (y - own[1]), own[2]];
-            in_the_way.iter().all(|p| (0..3).map(|i| (p[i] - point[i]).powi(2)).sum::<f64>() >= min_m * min_m)
-        })
-    };
+        neighbours.iter().all(|p| (p[0] - spot[0]).powi(2) + (p[1] - spot[1]).powi(2) >= clear_by * clear_by);
+    let inside = fence.is_none_or(|f| {
+        (0..2).all(|i| spot[i] >= f.min_m[i] + SIDESTEP_MARGIN_M && spot[i] <= f.max_m[i] - SIDESTEP_MARGIN_M)
+    });
+    column_clear && inside
+}
+
+/// Whether the level straight path from `own` to `spot` (at `own`'s height;
+/// m, world ENU) keeps clear of every neighbour: at least `min_m` plus
+/// [`SIDESTEP_MARGIN_M`] from each, except that one already closer at the
+/// start (the one the vehicle waits over) may only never come closer than it
+/// is. Distances are to the segment's closest point (the distance to a point
+/// along a segment is convex, so it never falls below its start value when
+/// the path does not head toward the point at first).
+pub fn level_path_clear(own: [f64; 3], spot: [f64; 2], neighbours: &[[f64; 3]], min_m: f64) -> bool {
+    let path = [spot[0] - own[0], spot[1] - own[1], 0.0];
+    let length2: f64 = path.iter().map(|d| d * d).sum();
+    let required = min_m + SIDESTEP_MARGIN_M;
+    neighbours.iter().all(|p| {
+        let to_p = [p[0] - own[0], p[1] - own[1], p[2] - own[2]];
+        let along: f64 = (0..3).map(|i| to_p[i] * path[i]).sum();
+        let start2: f64 = to_p.iter().map(|d| d * d).sum();
+        if start2 < required * required {
+            return along <= 0.0;
+        }
+        let t = if length2 > 0.0 { (along / length2).clamp(0.0, 1.0) } else { 0.0 };
+        (0..3).map(|i| (to_p[i] - t * path[i]).powi(2)).sum::<f64>() >= required * required
+    })
+}
+
+/// Where a vehicle at `own` (m, world ENU) whose column is barred by a
+/// neighbour below can land instead: the nearest point (world x and y, m)
+/// that [`landing_spot_clear`] allows and [`level_path_clear`] reaches.
+/// Searched on 16 bearings in 1 cm steps out to three times `min_m`; `None`
+/// when there is no such point (the vehicle waits where it is) or `min_m`
+/// is not a finite length above 0.
+pub fn sidestep(own: [f64; 3], neighbours: &[[f64; 3]], min_m: f64, fence: Option<&Geofence>) -> Option<[f64; 2]> {
+    if !(min_m.is_finite() && min_m > 0.0) {
+        return None;
+    }
     let steps = (3.0 * min_m / SIDESTEP_STEP_M).ceil() as usize;
     (1..=steps).find_map(|n| {
         let radius = n as f64 * SIDESTEP_STEP_M;
         (0..SIDESTEP_BEARINGS).find_map(|b| {
             let bearing = std::f64::consts::TAU * b as f64 / SIDESTEP_BEARINGS as f64;
-            let (x, y) = (own[0] + radius * bearing.cos(), own[1] + radius * bearing.sin());
-            (column_clear(x, y) && inside(x, y) && path_clear(x, y)).then_some([x, y])
+            let spot = [own[0] + radius * bearing.cos(), own[1] + radius * bearing.sin()];
+            (landing_spot_clear(spot, neighbours, min_m, fence) && level_path_clear(own, spot, neighbours, min_m))
+                .then_some(spot)
         })
     })
 }
@@ -165,14 +182,41 @@ mod tests {
     }
 
     #[test]
-    fn a_sidestep_never_passes_within_the_separation_of_a_neighbour_at_its_height() {
-        // The only open side is east, but a neighbour level with it hovers
-        // there, 0.31 m away: the path would close on it.
+    fn a_level_path_keeps_the_margin_and_never_closes_on_the_neighbour_it_waits_over() {
+        let (own, spot) = ([0.0, 0.0, 0.32], [0.9, 0.0]);
+        assert!(!level_path_clear(own, spot, &[[0.45, 0.2, 0.32]], 0.3), "passes 0.2 m from a level neighbour");
+        assert!(level_path_clear(own, spot, &[[0.45, 0.4, 0.32]], 0.3), "0.4 m away");
+        assert!(level_path_clear(own, spot, &[[0.0, 0.0, 0.02]], 0.3), "leaves the one under it");
+        assert!(!level_path_clear(own, spot, &[[0.1, 0.0, 0.02]], 0.3), "would first close on the one it waits over");
+        assert!(level_path_clear(own, spot, &[[-0.1, 0.0, 0.02]], 0.3), "moves away from it");
+    }
+
+    #[test]
+    fn a_sidestep_never_passes_close_over_another_neighbour_below() {
+        // Waiting over one on the floor; the only open side is east, where a
+        // second one hovers 6 cm lower, or rests on the floor, on the way.
         let own = [0.0, 0.0, 0.32];
         let under = [0.0, 0.0, 0.02];
         let fence =
             Geofence { min_m: [-0.1, -0.1, -0.1], max_m: [2.0, 0.1, 1.5], hard_margin_m: 0.3, max_speed_m_s: 1.0 };
-        assert_eq!(sidestep(own, &[under, [0.31, 0.0, 0.32]], 0.3, Some(&fence)), None);
+        for other in [[0.5, 0.0, 0.26], [0.5, 0.0, 0.02]] {
+            assert_eq!(sidestep(own, &[under, other], 0.3, Some(&fence)), None, "over {other:?}");
+        }
+        // Far below the path, it may be passed over.
+        let high = [0.0, 0.0, 0.9];
+        assert!(sidestep(high, &[[0.0, 0.0, 0.4], [0.5, 0.0, 0.02]], 0.3, Some(&fence)).is_some());
+        assert_eq!(sidestep(own, &[under], f64::INFINITY, None), None, "no separation to keep");
+    }
+
+    #[test]
+    fn a_sidestep_never_passes_within_the_separation_of_a_neighbour_at_its_height() {
+        // The only open side is east, but a neighbour level with it hovers
+        // there, 0.6 m away: any spot clear of both lies within the margin of it.
+        let own = [0.0, 0.0, 0.32];
+        let under = [0.0, 0.0, 0.02];
+        let fence =
+            Geofence { min_m: [-0.1, -0.1, -0.1], max_m: [2.0, 0.1, 1.5], hard_margin_m: 0.3, max_speed_m_s: 1.0 };
+        assert_eq!(sidestep(own, &[under, [0.6, 0.0, 0.32]], 0.3, Some(&fence)), None);
         assert!(sidestep(own, &[under], 0.3, Some(&fence)).is_some_and(|s| s[0] >= 0.35 - 1e-9));
     }
 

@@ -7,8 +7,8 @@
 //! or motors off.
 
 use failsafe::{
-    descent_floor_m, sidestep, Action, Decision, FenceState, Geofence, Inputs, OperatorRequest, SeparationState,
-    Supervisor,
+    descent_floor_m, landing_spot_clear, level_path_clear, sidestep, Action, Decision, FenceState, Geofence, Inputs,
+    OperatorRequest, SeparationState, Supervisor,
 };
 use ipc_types::{FailsafeState, FlightPhase, Pose, PositionCommand, SampleHeader};
 use vehicle::VehicleParams;
@@ -55,11 +55,18 @@ struct Target {
     /// sidestep beside its neighbours.
     position_m: [f64; 3],
     yaw_rad: f64,
-    /// The lowest the vehicle has been since the action began, m, world z:
-    /// a landing barred by a neighbour below never commands more (one rising
-    /// under the vehicle holds it where it is instead of lifting it).
-    lowest_z_m: f64,
+    /// The height a landing barred by a neighbour below holds, m, world z:
+    /// where the bar first stopped it, lower only if the bar falls (one
+    /// rising under the vehicle holds it there instead of lifting it).
+    wait_z_m: Option<f64>,
+    /// A sidestep under way: the spot (world x and y, m) and the height it is
+    /// flown at (m, world z, where it began: the path is level).
+    sidestep: Option<([f64; 2], f64)>,
 }
+
+/// A sidestep has arrived within this of its spot, m (half the margin it
+/// keeps): the landing goes down from there.
+const SIDESTEP_ARRIVED_M: f64 = failsafe::SIDESTEP_MARGIN_M / 2.0;
 
 /// The supervised position controller.
 #[derive(Debug, Clone)]
@@ -156,10 +163,10 @@ impl SupervisedController {
 
     /// The landing command stamped `header` from `position` toward `floor_z_m`
     /// (m, world z) for the landing `target`, which it updates. Never down
-    /// onto a neighbour: over one in the column below it goes no lower than
-    /// `min_m` over it and moves sideways to the nearest clear spot
-    /// ([`sidestep`], inside the fence), then lands there; none found, it
-    /// waits. Never up: a bar above the lowest the vehicle has been holds it there.
+    /// onto a neighbour: over one in the column below it stops `min_m` over
+    /// it, then flies level to the nearest clear spot ([`sidestep`], inside
+    /// the fence; the spot and the path re-checked every tick) and lands
+    /// there; with no spot it waits. Never up: the height it waits at only falls.
     fn landing_command(
         &mut self,
         target: &mut Target,
@@ -167,25 +174,52 @@ impl SupervisedController {
         floor_z_m: f64,
         header: SampleHeader,
     ) -> PositionCommand {
-        let mut z = floor_z_m;
-        if let Some(own) = position {
-            target.lowest_z_m = target.lowest_z_m.min(own[2]);
-        }
+        let [x, y, _] = target.position_m;
+        let mut goal = [x, y, floor_z_m];
         if let (Some((neighbours, min_m)), Some(own)) = (self.neighbours(header.timestamp_ns), position) {
             let positions: Vec<[f64; 3]> = neighbours.into_iter().map(|(p, _)| p).collect();
-            if let Some(barred) = descent_floor_m(own, positions.iter().copied(), min_m) {
-                z = barred.max(floor_z_m).min(target.lowest_z_m);
-                let [x, y, _] = target.position_m;
-                if descent_floor_m([x, y, own[2]], positions.iter().copied(), min_m).is_some() {
-                    if let Some([sx, sy]) = sidestep(own, &positions, min_m, self.geofence.as_ref()) {
-                        target.position_m = [sx, sy, target.position_m[2]];
-                    }
-                }
-            }
+            goal = self.barred_landing_goal(target, own, &positions, min_m, goal);
         }
         self.target = Some(*target);
+        PositionCommand::new(header, goal, target.yaw_rad, [0.0; 3], 0, FlightPhase::Landing)
+    }
+
+    /// Where a landing from `own` toward `goal` (m, world ENU) goes with the
+    /// `neighbours` (m, world ENU) and separation `min_m` (m): see
+    /// [`Self::landing_command`].
+    fn barred_landing_goal(
+        &self,
+        target: &mut Target,
+        own: [f64; 3],
+        neighbours: &[[f64; 3]],
+        min_m: f64,
+        goal: [f64; 3],
+    ) -> [f64; 3] {
+        if let Some((spot, z)) = target.sidestep {
+            let still_clear = landing_spot_clear(spot, neighbours, min_m, self.geofence.as_ref());
+            if (own[0] - spot[0]).hypot(own[1] - spot[1]) <= SIDESTEP_ARRIVED_M && still_clear {
+                // Arrived: this is where it lands.
+                target.position_m = [spot[0], spot[1], target.position_m[2]];
+                target.sidestep = None;
+            } else if still_clear && level_path_clear(own, spot, neighbours, min_m) {
+                return [spot[0], spot[1], z];
+            } else {
+                target.sidestep = None;
+            }
+        }
         let [x, y, _] = target.position_m;
-        PositionCommand::new(header, [x, y, z], target.yaw_rad, [0.0; 3], 0, FlightPhase::Landing)
+        let Some(bar) = descent_floor_m(own, neighbours.iter().copied(), min_m) else {
+            return [x, y, goal[2]];
+        };
+        let wait = target.wait_z_m.map_or(bar.min(own[2]), |w| w.min(bar)).max(goal[2]);
+        target.wait_z_m = Some(wait);
+        match sidestep(own, neighbours, min_m, self.geofence.as_ref()) {
+            Some(spot) => {
+                target.sidestep = Some((spot, own[2].min(target.position_m[2])));
+                [spot[0], spot[1], own[2].min(target.position_m[2])]
+            }
+            None => [x, y, wait],
+        }
     }
 
     /// Feeds a motion-capture pose through the pose gate; only usable poses reach the law.
@@ -296,7 +330,8 @@ impl SupervisedController {
                     since_ns: decision.since_ns,
                     position_m,
                     yaw_rad: mission.yaw_rad,
-                    lowest_z_m: position_m[2],
+                    wait_z_m: None,
+                    sidestep: None,
                 };
                 self.target = Some(target);
                 target
@@ -521,17 +556,18 @@ mod tests {
         plant
     }
 
-    /// Hovers at 0.5 m at the origin (take-off at 1 s), a neighbour resting
-    /// on the floor at `neighbour_xy` (m) from 5 s and the battery going flat
-    /// at 8 s, inside `geofence` if given. Returns the true track (s, world
-    /// ENU m) from the battery's fault on and the neighbour's position.
-    fn battery_landing_over_a_landed_neighbour(
-        neighbour_xy: [f64; 2],
-        geofence: Option<Geofence>,
-    ) -> (Vec<(f64, [f64; 3])>, [f64; 3]) {
+    /// A true track: time (s) and position (m, world ENU).
+    type Track = Vec<(f64, [f64; 3])>;
+
+    /// Hovers at 0.5 m at the origin (take-off at 1 s), with `neighbours`
+    /// (x and y m, world ENU; z m above the resting height: 0 is on the floor)
+    /// seen from 5 s and the battery going flat at 8 s, inside `geofence` if
+    /// given. Returns the true track (s, world ENU m) from the battery's
+    /// fault on and the neighbours' world positions.
+    fn battery_landing_among(neighbours: &[[f64; 3]], geofence: Option<Geofence>) -> (Track, Vec<[f64; 3]>) {
         let plant = PlantConfig::thesis_default();
         let ground = plant.floor_z_m + plant.vehicle.geometry.contact_offset_m;
-        let neighbour = [neighbour_xy[0], neighbour_xy[1], ground];
+        let neighbours: Vec<[f64; 3]> = neighbours.iter().map(|n| [n[0], n[1], ground + n[2]]).collect();
         let mut controller = SupervisedController::new(
             ControllerConfig::thesis(),
             ControllerChoice::MracRbf,
@@ -539,17 +575,18 @@ mod tests {
             ground,
             geofence,
         )
-        .with_separation(0.3, vec![false]);
+        .with_separation(0.3, vec![false; neighbours.len()]);
         let mut sim = Simulation::new(&plant, Start::OnFloor { x: 0.0, y: 0.0, yaw: 0.0 }, 7);
         let mut track = Vec::new();
         for step in 0..40_000u64 {
             let t = sim.time_s();
             if step % 5 == 0 {
                 let header = SampleHeader::new(sim.time_ns(), step);
-                // It landed there while this vehicle hovered 0.5 m up.
+                // They came there while this vehicle hovered 0.5 m up.
                 if t >= 5.0 {
-                    let neighbour_pose = Pose::new(header, neighbour, [1.0, 0.0, 0.0, 0.0], 2, true, 0.005);
-                    controller.observe_neighbour(0, &neighbour_pose);
+                    for (i, n) in neighbours.iter().enumerate() {
+                        controller.observe_neighbour(i, &Pose::new(header, *n, [1.0, 0.0, 0.0, 0.0], 2, true, 0.005));
+                    }
                 }
                 let (phase, z) =
                     if t < 1.0 { (FlightPhase::Idle, ground) } else { (FlightPhase::TakingOff, ground + 0.5) };
@@ -571,7 +608,21 @@ mod tests {
                 track.push((t, [p.x, p.y, p.z]));
             }
         }
-        (track, neighbour)
+        (track, neighbours)
+    }
+
+    /// The lowest (m) `track` came over `neighbour` while within 0.3 m of its column.
+    fn lowest_over(track: &[(f64, [f64; 3])], neighbour: [f64; 3]) -> f64 {
+        track
+            .iter()
+            .filter(|(_, p)| (p[0] - neighbour[0]).hypot(p[1] - neighbour[1]) < 0.3)
+            .map(|(_, p)| p[2] - neighbour[2])
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// The highest (m, world z) `track` flew.
+    fn highest(track: &[(f64, [f64; 3])]) -> f64 {
+        track.iter().map(|(_, p)| p[2]).fold(f64::MIN, f64::max)
     }
 
     #[test]
@@ -579,29 +630,55 @@ mod tests {
         let fence =
             Geofence { min_m: [-0.5, -0.5, -0.1], max_m: [0.5, 0.5, 1.5], hard_margin_m: 0.3, max_speed_m_s: 1.0 };
         // Right under it, and 0.1 m west of it with the fence's wall 0.5 m east.
-        for (neighbour_xy, fence) in [([0.0, 0.0], None), ([-0.1, 0.0], Some(fence))] {
-            let (track, neighbour) = battery_landing_over_a_landed_neighbour(neighbour_xy, fence);
+        for (neighbour, fence) in [([0.0, 0.0, 0.0], None), ([-0.1, 0.0, 0.0], Some(fence))] {
+            let (track, neighbours) = battery_landing_among(&[neighbour], fence);
             let (_, last) = track[track.len() - 1];
-            let beside = |p: [f64; 3]| (p[0] - neighbour[0]).hypot(p[1] - neighbour[1]);
-            let lowest_over = track
-                .iter()
-                .filter(|(_, p)| beside(*p) < 0.3)
-                .map(|(_, p)| p[2] - neighbour[2])
-                .fold(f64::INFINITY, f64::min);
-            let began = track[0].1[2];
-            let highest = track.iter().map(|(_, p)| p[2]).fold(f64::MIN, f64::max);
+            let beside = (last[0] - neighbours[0][0]).hypot(last[1] - neighbours[0][1]);
+            let (lowest, began, highest) = (lowest_over(&track, neighbours[0]), track[0].1[2], highest(&track));
             println!(
-                "neighbour at {neighbour_xy:?}: landed at {last:?}, {:.3} m beside it; \
-                 never lower than {lowest_over:.3} m over it in its column; highest {highest:.3} m, began at {began:.3}",
-                beside(last)
+                "neighbour at {neighbour:?}: landed at {last:?}, {beside:.3} m beside it; \
+                 never lower than {lowest:.3} m over it in its column; highest {highest:.3} m, began at {began:.3}"
             );
             assert!(last[2] < 0.03, "on the floor at the end: {last:?}");
-            assert!(beside(last) >= 0.3, "landed {:.3} m beside the neighbour", beside(last));
-            assert!(lowest_over > 0.27, "came down to {lowest_over:.3} m over the neighbour");
+            assert!(beside >= 0.3, "landed {beside:.3} m beside the neighbour");
+            assert!(lowest > 0.29, "came down to {lowest:.3} m over the neighbour");
             assert!(highest < began + 0.02, "climbed to {highest:.3} m from {began:.3}");
             if let Some(fence) = fence {
                 assert!(track.iter().all(|(_, p)| fence.contains(*p)), "left the fence");
             }
+        }
+    }
+
+    #[test]
+    fn boxed_in_over_a_landed_neighbour_a_landing_waits_over_it_without_creeping_down() {
+        // The fence leaves no spot 0.35 m from it; in the second flight only
+        // east is open, past a neighbour hovering 0.26 m up 0.5 m away.
+        let small =
+            Geofence { min_m: [-0.2, -0.2, -0.1], max_m: [0.2, 0.2, 1.5], hard_margin_m: 0.3, max_speed_m_s: 1.0 };
+        let lane = Geofence { min_m: [-0.1, -0.1, -0.1], max_m: [2.0, 0.1, 1.5], ..small };
+        let flights = [(vec![[0.0, 0.0, 0.0]], small), (vec![[0.0, 0.0, 0.0], [0.5, 0.0, 0.26]], lane)];
+        for (neighbours, fence) in flights {
+            let (track, neighbours) = battery_landing_among(&neighbours, Some(fence));
+            let mean_z = |from_s: f64, to_s: f64| {
+                let z: Vec<f64> = track.iter().filter(|(t, _)| (from_s..to_s).contains(t)).map(|(_, p)| p[2]).collect();
+                z.iter().sum::<f64>() / z.len() as f64
+            };
+            let (settled, end) = (mean_z(16.0, 20.0), mean_z(36.0, 40.0));
+            let closest_other = neighbours[1..]
+                .iter()
+                .flat_map(|n| track.iter().map(move |(_, p)| (0..3).map(|i| (p[i] - n[i]).powi(2)).sum::<f64>().sqrt()))
+                .fold(f64::INFINITY, f64::min);
+            let lowest = lowest_over(&track, neighbours[0]);
+            println!(
+                "boxed in with {} neighbours: waits {settled:.4} m (16-20 s), {end:.4} m (36-40 s); \
+                 never lower than {lowest:.3} m over the one under it; others no closer than {closest_other:.3} m",
+                neighbours.len()
+            );
+            assert!(lowest > 0.29, "came down to {lowest:.3} m over the neighbour");
+            assert!((settled - end).abs() < 0.005, "crept from {settled:.4} to {end:.4} m");
+            assert!(closest_other >= 0.3, "passed {closest_other:.3} m from another neighbour");
+            assert!(highest(&track) < track[0].1[2] + 0.02, "climbed");
+            assert!(track.iter().all(|(_, p)| fence.contains(*p)), "left the fence");
         }
     }
 

@@ -557,7 +557,7 @@ async fn session(
                     _ => {}
                 }
                 counters.setpoints += u64::from(matches!(decision, Outgoing::Setpoint(_) | Outgoing::UnlockThen(_)));
-                if let Err(e) = service::send(cf, decision).await {
+                if let Err(e) = service::send(cf, decision, newest.as_ref()).await {
                     return Ok(lost(e));
                 }
             }

@@ -502,12 +502,22 @@ impl Default for LinkHealth {
     }
 }
 
-/// Send what the gate decided.
-pub async fn send(cf: &Crazyflie, decision: Outgoing) -> Result<(), crazyflie_lib::Error> {
+/// Send what the gate decided from `newest`, the setpoint it was given. The
+/// setpoint that follows a thrust unlock is dropped if the unlock's hand-off
+/// took `newest` past [`MAX_SETPOINT_AGE_NS`] (the next tick decides afresh).
+pub async fn send(
+    cf: &Crazyflie,
+    decision: Outgoing,
+    newest: Option<&AttitudeSetpoint>,
+) -> Result<(), crazyflie_lib::Error> {
     let rpyt = |r: Rpyt| cf.commander.setpoint_rpyt(r.roll_deg, r.pitch_deg, r.yaw_deg, r.thrust);
     match decision {
         Outgoing::UnlockThen(r) => {
             rpyt(Rpyt::UNLOCK).await?;
+            let stale_at_ns = newest.map_or(0, |sp| sp.header.timestamp_ns.saturating_add(MAX_SETPOINT_AGE_NS));
+            if ipc_types::monotonic_now_ns() > stale_at_ns {
+                return Ok(());
+            }
             rpyt(r).await
         }
         Outgoing::Setpoint(r) => rpyt(r).await,

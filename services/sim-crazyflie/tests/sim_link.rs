@@ -59,7 +59,7 @@ async fn setpoints_reach_the_link_at_200_hz_with_the_legacy_layout_and_signs() {
                     last_published = Instant::now();
                 }
                 let decision = gate.tick(monotonic_now_ns(), newest.as_ref());
-                service::send(&cf, decision).await.expect("send");
+                service::send(&cf, decision, newest.as_ref()).await.expect("send");
             }
             _ = mocap_timer.tick(), if tokio::time::Instant::now() < controller_dies => {
                 let pose = Pose::new(SampleHeader::now(poses.into()), [0.1, 0.2, 0.3], [1.0, 0.0, 0.0, 0.0], 1, true, 0.004);
@@ -177,7 +177,7 @@ async fn after_a_link_loss_the_lib_sees_the_disconnect_and_a_new_connection_find
     let seen = dropped.elapsed();
     eprintln!("link loss seen after {seen:?}: {reason}");
     assert!(seen >= sim_crazyflie::sim_link::LINK_TIMEOUT && seen < Duration::from_millis(1500), "{seen:?}");
-    assert!(service::send(&cf, service::Outgoing::Stop).await.is_err(), "a lost link refuses packets");
+    assert!(service::send(&cf, service::Outgoing::Stop, None).await.is_err(), "a lost link refuses packets");
 
     let before = sim.time_s();
     sim.set_link_up(true);
@@ -198,7 +198,7 @@ async fn after_a_link_loss_the_lib_sees_the_disconnect_and_a_new_connection_find
     };
     let decision = gate.tick(monotonic_now_ns(), Some(&sp));
     assert!(matches!(decision, service::Outgoing::UnlockThen(_)), "a new link unlocks first");
-    service::send(&cf, decision).await.unwrap();
+    service::send(&cf, decision, Some(&sp)).await.unwrap();
 }
 
 #[test]
@@ -260,7 +260,7 @@ async fn the_high_level_commanders_land_flies_down_and_stops_the_motors_at_its_e
     let height = start_z - f64::from(service::LAND_TARGET_Z_M);
     assert!(plan.duration_s >= 1.0 && (plan.duration_s - (height / 0.2) as f32).abs() < 1e-3, "{plan:?}");
     let sent_s = sim.time_s();
-    service::send(&cf, Outgoing::Land(plan)).await.unwrap();
+    service::send(&cf, Outgoing::Land(plan), None).await.unwrap();
     fly_until(&cf, &sim, sent_s + f64::from(plan.duration_s) / 2.0).await;
     let half_way = sim.position_m()[2];
     assert!(sim.motor_command().iter().all(|&m| m > 0), "landing, the motors run");
@@ -278,7 +278,7 @@ async fn the_high_level_commanders_land_flies_down_and_stops_the_motors_at_its_e
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_legacy_setpoint_ends_the_land_and_an_emergency_stop_wins_over_it() {
     let (cf, sim) = airborne().await;
-    service::send(&cf, Outgoing::Land(LandPlan { target_z_m: 0.0, duration_s: 3.0 })).await.unwrap();
+    service::send(&cf, Outgoing::Land(LandPlan { target_z_m: 0.0, duration_s: 3.0 }), None).await.unwrap();
     forward_poses(&cf, &sim, Duration::from_millis(100)).await;
     assert!(sim.motor_command().iter().all(|&m| m > 0), "landing");
     // The land locked the legacy thrust (notify_setpoint_stop): a setpoint now ends the land, motors off.
@@ -287,9 +287,35 @@ async fn a_legacy_setpoint_ends_the_land_and_an_emergency_stop_wins_over_it() {
     assert_eq!(sim.motor_command(), [0; 4], "the CRTP setpoint took over, its thrust still locked");
 
     let (cf, sim) = airborne().await;
-    service::send(&cf, Outgoing::Land(LandPlan { target_z_m: 0.0, duration_s: 3.0 })).await.unwrap();
+    service::send(&cf, Outgoing::Land(LandPlan { target_z_m: 0.0, duration_s: 3.0 }), None).await.unwrap();
     forward_poses(&cf, &sim, Duration::from_millis(100)).await;
     cf.supervisor.send_emergency_stop().await.unwrap();
     forward_poses(&cf, &sim, Duration::from_millis(20)).await;
     assert_eq!(sim.motor_command(), [0; 4], "the emergency stop wins over the land");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_setpoint_after_a_thrust_unlock_goes_only_while_it_is_fresh() {
+    let (cf, sim) = connected().await;
+    let setpoint_at = |age_ns: u64| AttitudeSetpoint {
+        header: SampleHeader::new(monotonic_now_ns() - age_ns, 0),
+        pose_timestamp_ns: 0,
+        compute_ns: 0,
+        roll_rad: 0.0,
+        pitch_rad: 0.0,
+        yaw_rad: 0.0,
+        thrust_pwm: 30000.0,
+    };
+    let unlock_then =
+        service::Outgoing::UnlockThen(radio::convert::Rpyt { thrust: 30000, ..radio::convert::Rpyt::UNLOCK });
+    let sent = |sim: &SimHandle| sim.uplink().iter().filter(|r| matches!(r.packet, Uplink::Setpoint(_))).count();
+    // 1 ms old: the unlock, then the setpoint.
+    service::send(&cf, unlock_then, Some(&setpoint_at(1_000_000))).await.unwrap();
+    tokio::time::sleep(Duration::from_millis(100)).await;
+    assert_eq!(sent(&sim), 2, "unlock and setpoint");
+    // Past the age limit by the time the unlock is handed over: the unlock only.
+    let stale = setpoint_at(service::MAX_SETPOINT_AGE_NS + 1_000_000);
+    service::send(&cf, unlock_then, Some(&stale)).await.unwrap();
+    tokio::time::sleep(Duration::from_millis(100)).await;
+    assert_eq!(sent(&sim), 3, "the unlock only");
 }
