@@ -55,13 +55,19 @@ struct Target {
     /// sidestep beside its neighbours.
     position_m: [f64; 3],
     yaw_rad: f64,
-    /// The height a landing barred by a neighbour below holds, m, world z:
-    /// where the bar first stopped it, lower only if the bar falls (one
-    /// rising under the vehicle holds it there instead of lifting it).
+    /// The height a barred landing holds, m, world z: at most where the
+    /// vehicle was when the bar stopped it, lower only if the bar falls (one
+    /// rising under the vehicle holds it there instead of lifting it);
+    /// cleared when the landing may go down again.
     wait_z_m: Option<f64>,
     /// A sidestep under way: the spot (world x and y, m) and the height it is
     /// flown at (m, world z, where it began: the path is level).
     sidestep: Option<([f64; 2], f64)>,
+    /// Whether `position_m`'s x and y were checked as a place to land: where
+    /// the action began (every landing goes down where it is, by the bar's
+    /// rule) or a sidestep's spot on arrival; not where a sidestep was given
+    /// up, which must pass [`landing_spot_clear`] first.
+    spot_checked: bool,
 }
 
 /// A sidestep has arrived within this of its spot, m (half the margin it
@@ -163,10 +169,12 @@ impl SupervisedController {
 
     /// The landing command stamped `header` from `position` toward `floor_z_m`
     /// (m, world z) for the landing `target`, which it updates. Never down
-    /// onto a neighbour: over one in the column below it stops `min_m` over
-    /// it, then flies level to the nearest clear spot ([`sidestep`], inside
-    /// the fence; the spot and the path re-checked every tick) and lands
-    /// there; with no spot it waits. Never up: the height it waits at only falls.
+    /// onto a neighbour: while one is in the column below (within `min_m`
+    /// horizontally), the vehicle looks for the nearest clear spot
+    /// ([`sidestep`], inside the fence), flies level to it from where it is
+    /// (spot and path checked again every tick) and goes down there; with no
+    /// spot it waits, at most `min_m` over the neighbour. Never up: nothing
+    /// it commands is above where it was when the bar stopped it.
     fn landing_command(
         &mut self,
         target: &mut Target,
@@ -178,13 +186,13 @@ impl SupervisedController {
         let mut goal = [x, y, floor_z_m];
         if let (Some((neighbours, min_m)), Some(own)) = (self.neighbours(header.timestamp_ns), position) {
             let positions: Vec<[f64; 3]> = neighbours.into_iter().map(|(p, _)| p).collect();
-            goal = self.barred_landing_goal(target, own, &positions, min_m, goal);
+            goal = self.barred_landing_goal(target, own, &positions, min_m, floor_z_m);
         }
         self.target = Some(*target);
         PositionCommand::new(header, goal, target.yaw_rad, [0.0; 3], 0, FlightPhase::Landing)
     }
 
-    /// Where a landing from `own` toward `goal` (m, world ENU) goes with the
+    /// Where a landing from `own` toward `floor_z_m` goes with the
     /// `neighbours` (m, world ENU) and separation `min_m` (m): see
     /// [`Self::landing_command`].
     fn barred_landing_goal(
@@ -193,30 +201,43 @@ impl SupervisedController {
         own: [f64; 3],
         neighbours: &[[f64; 3]],
         min_m: f64,
-        goal: [f64; 3],
+        floor_z_m: f64,
     ) -> [f64; 3] {
+        let fence = self.geofence.as_ref();
         if let Some((spot, z)) = target.sidestep {
-            let still_clear = landing_spot_clear(spot, neighbours, min_m, self.geofence.as_ref());
-            if (own[0] - spot[0]).hypot(own[1] - spot[1]) <= SIDESTEP_ARRIVED_M && still_clear {
-                // Arrived: this is where it lands.
-                target.position_m = [spot[0], spot[1], target.position_m[2]];
-                target.sidestep = None;
-            } else if still_clear && level_path_clear(own, spot, neighbours, min_m) {
+            let safe =
+                landing_spot_clear(spot, neighbours, min_m, fence) && level_path_clear(own, spot, neighbours, min_m);
+            let arrived = (own[0] - spot[0]).hypot(own[1] - spot[1]) <= SIDESTEP_ARRIVED_M;
+            if safe && !arrived {
                 return [spot[0], spot[1], z];
+            }
+            target.sidestep = None;
+            if safe {
+                target.position_m = [spot[0], spot[1], target.position_m[2]];
+                target.spot_checked = true;
+                target.wait_z_m = None;
             } else {
-                target.sidestep = None;
+                // Given up where it is: hold there, level, until a spot is found or this one is clear.
+                target.position_m = [own[0], own[1], target.position_m[2]];
+                target.spot_checked = false;
+                target.wait_z_m = Some(own[2].min(target.position_m[2]));
             }
         }
-        let [x, y, _] = target.position_m;
-        let Some(bar) = descent_floor_m(own, neighbours.iter().copied(), min_m) else {
-            return [x, y, goal[2]];
-        };
-        let wait = target.wait_z_m.map_or(bar.min(own[2]), |w| w.min(bar)).max(goal[2]);
+        let [x, y, began_z] = target.position_m;
+        let bar = descent_floor_m(own, neighbours.iter().copied(), min_m);
+        if bar.is_none() && (target.spot_checked || landing_spot_clear([x, y], neighbours, min_m, fence)) {
+            target.spot_checked = true;
+            target.wait_z_m = None;
+            return [x, y, floor_z_m];
+        }
+        let latched = target.wait_z_m.unwrap_or(own[2].min(began_z));
+        let wait = bar.map_or(latched, |b| latched.min(b)).max(floor_z_m);
         target.wait_z_m = Some(wait);
-        match sidestep(own, neighbours, min_m, self.geofence.as_ref()) {
+        match sidestep(own, neighbours, min_m, fence) {
             Some(spot) => {
-                target.sidestep = Some((spot, own[2].min(target.position_m[2])));
-                [spot[0], spot[1], own[2].min(target.position_m[2])]
+                let level = own[2].min(began_z);
+                target.sidestep = Some((spot, level));
+                [spot[0], spot[1], level]
             }
             None => [x, y, wait],
         }
@@ -332,6 +353,7 @@ impl SupervisedController {
                     yaw_rad: mission.yaw_rad,
                     wait_z_m: None,
                     sidestep: None,
+                    spot_checked: true,
                 };
                 self.target = Some(target);
                 target
@@ -559,15 +581,20 @@ mod tests {
     /// A true track: time (s) and position (m, world ENU).
     type Track = Vec<(f64, [f64; 3])>;
 
-    /// Hovers at 0.5 m at the origin (take-off at 1 s), with `neighbours`
-    /// (x and y m, world ENU; z m above the resting height: 0 is on the floor)
-    /// seen from 5 s and the battery going flat at 8 s, inside `geofence` if
-    /// given. Returns the true track (s, world ENU m) from the battery's
-    /// fault on and the neighbours' world positions.
-    fn battery_landing_among(neighbours: &[[f64; 3]], geofence: Option<Geofence>) -> (Track, Vec<[f64; 3]>) {
+    /// Hovers at 0.5 m at the origin (take-off at 1 s), the battery going
+    /// flat at 8 s, inside `geofence` if given, with the neighbours that
+    /// `neighbours_at` places at each time from 5 s on (x and y m, world ENU;
+    /// z m above the resting height: 0 is on the floor; always as many).
+    /// Returns the true track from the battery's fault on, and the
+    /// neighbours' world positions at each of its instants.
+    fn battery_landing_among(
+        neighbours_at: impl Fn(f64) -> Vec<[f64; 3]>,
+        geofence: Option<Geofence>,
+    ) -> (Track, Vec<Vec<[f64; 3]>>) {
         let plant = PlantConfig::thesis_default();
         let ground = plant.floor_z_m + plant.vehicle.geometry.contact_offset_m;
-        let neighbours: Vec<[f64; 3]> = neighbours.iter().map(|n| [n[0], n[1], ground + n[2]]).collect();
+        let world =
+            |t: f64| -> Vec<[f64; 3]> { neighbours_at(t).iter().map(|n| [n[0], n[1], ground + n[2]]).collect() };
         let mut controller = SupervisedController::new(
             ControllerConfig::thesis(),
             ControllerChoice::MracRbf,
@@ -575,16 +602,16 @@ mod tests {
             ground,
             geofence,
         )
-        .with_separation(0.3, vec![false; neighbours.len()]);
+        .with_separation(0.3, vec![false; neighbours_at(5.0).len()]);
         let mut sim = Simulation::new(&plant, Start::OnFloor { x: 0.0, y: 0.0, yaw: 0.0 }, 7);
-        let mut track = Vec::new();
+        let (mut track, mut seen) = (Vec::new(), Vec::new());
         for step in 0..40_000u64 {
             let t = sim.time_s();
             if step % 5 == 0 {
                 let header = SampleHeader::new(sim.time_ns(), step);
                 // They came there while this vehicle hovered 0.5 m up.
                 if t >= 5.0 {
-                    for (i, n) in neighbours.iter().enumerate() {
+                    for (i, n) in world(t).iter().enumerate() {
                         controller.observe_neighbour(i, &Pose::new(header, *n, [1.0, 0.0, 0.0, 0.0], 2, true, 0.005));
                     }
                 }
@@ -606,43 +633,58 @@ mod tests {
             if t >= 8.0 {
                 let p = sim.plant().state().flight.position;
                 track.push((t, [p.x, p.y, p.z]));
+                seen.push(world(t));
             }
         }
-        (track, neighbours)
+        (track, seen)
     }
 
-    /// The lowest (m) `track` came over `neighbour` while within 0.3 m of its column.
-    fn lowest_over(track: &[(f64, [f64; 3])], neighbour: [f64; 3]) -> f64 {
-        track
-            .iter()
-            .filter(|(_, p)| (p[0] - neighbour[0]).hypot(p[1] - neighbour[1]) < 0.3)
-            .map(|(_, p)| p[2] - neighbour[2])
-            .fold(f64::INFINITY, f64::min)
+    /// The lowest (m) `track` came over neighbour `index` while within 0.3 m
+    /// of its column, and the closest (m) it came to any other neighbour.
+    fn clearances(track: &Track, seen: &[Vec<[f64; 3]>], index: usize) -> (f64, f64) {
+        let (mut lowest_over, mut closest_other) = (f64::INFINITY, f64::INFINITY);
+        for ((_, p), neighbours) in track.iter().zip(seen) {
+            for (i, n) in neighbours.iter().enumerate() {
+                if i == index {
+                    if (p[0] - n[0]).hypot(p[1] - n[1]) < 0.3 {
+                        lowest_over = lowest_over.min(p[2] - n[2]);
+                    }
+                } else {
+                    closest_other = closest_other.min((0..3).map(|k| (p[k] - n[k]).powi(2)).sum::<f64>().sqrt());
+                }
+            }
+        }
+        (lowest_over, closest_other)
     }
 
-    /// The highest (m, world z) `track` flew.
-    fn highest(track: &[(f64, [f64; 3])]) -> f64 {
-        track.iter().map(|(_, p)| p[2]).fold(f64::MIN, f64::max)
+    /// Whether `track` ever rose more than 1 cm above the lowest it had been before.
+    fn climbed(track: &Track) -> Option<(f64, f64, f64)> {
+        let mut lowest = f64::INFINITY;
+        track.iter().find_map(|&(t, p)| {
+            lowest = lowest.min(p[2]);
+            (p[2] > lowest + 0.01).then_some((t, p[2], lowest))
+        })
     }
+
+    const FLOOR: [f64; 3] = [0.0, 0.0, 0.0];
 
     #[test]
-    fn a_landing_over_a_landed_neighbour_steps_aside_inside_the_fence_and_lands_never_onto_it_nor_climbing() {
+    fn a_landing_over_a_landed_neighbour_steps_aside_level_inside_the_fence_and_lands_never_onto_it_nor_climbing() {
         let fence =
             Geofence { min_m: [-0.5, -0.5, -0.1], max_m: [0.5, 0.5, 1.5], hard_margin_m: 0.3, max_speed_m_s: 1.0 };
         // Right under it, and 0.1 m west of it with the fence's wall 0.5 m east.
-        for (neighbour, fence) in [([0.0, 0.0, 0.0], None), ([-0.1, 0.0, 0.0], Some(fence))] {
-            let (track, neighbours) = battery_landing_among(&[neighbour], fence);
+        for (neighbour, fence) in [(FLOOR, None), ([-0.1, 0.0, 0.0], Some(fence))] {
+            let (track, seen) = battery_landing_among(|_| vec![neighbour], fence);
             let (_, last) = track[track.len() - 1];
-            let beside = (last[0] - neighbours[0][0]).hypot(last[1] - neighbours[0][1]);
-            let (lowest, began, highest) = (lowest_over(&track, neighbours[0]), track[0].1[2], highest(&track));
-            println!(
-                "neighbour at {neighbour:?}: landed at {last:?}, {beside:.3} m beside it; \
-                 never lower than {lowest:.3} m over it in its column; highest {highest:.3} m, began at {began:.3}"
-            );
+            let n = seen[0][0];
+            let beside = (last[0] - n[0]).hypot(last[1] - n[1]);
+            let (lowest, _) = clearances(&track, &seen, 0);
+            println!("neighbour at {neighbour:?}: landed at {last:?}, {beside:.3} m beside it; never lower than {lowest:.3} m over it in its column");
             assert!(last[2] < 0.03, "on the floor at the end: {last:?}");
-            assert!(beside >= 0.3, "landed {beside:.3} m beside the neighbour");
-            assert!(lowest > 0.29, "came down to {lowest:.3} m over the neighbour");
-            assert!(highest < began + 0.02, "climbed to {highest:.3} m from {began:.3}");
+            assert!(beside >= 0.33, "landed {beside:.3} m beside the neighbour");
+            // Level from 0.5 m: it goes down only beside the column.
+            assert!(lowest > 0.45, "came down to {lowest:.3} m over the neighbour");
+            assert_eq!(climbed(&track), None, "climbed");
             if let Some(fence) = fence {
                 assert!(track.iter().all(|(_, p)| fence.contains(*p)), "left the fence");
             }
@@ -656,30 +698,77 @@ mod tests {
         let small =
             Geofence { min_m: [-0.2, -0.2, -0.1], max_m: [0.2, 0.2, 1.5], hard_margin_m: 0.3, max_speed_m_s: 1.0 };
         let lane = Geofence { min_m: [-0.1, -0.1, -0.1], max_m: [2.0, 0.1, 1.5], ..small };
-        let flights = [(vec![[0.0, 0.0, 0.0]], small), (vec![[0.0, 0.0, 0.0], [0.5, 0.0, 0.26]], lane)];
-        for (neighbours, fence) in flights {
-            let (track, neighbours) = battery_landing_among(&neighbours, Some(fence));
+        for (neighbours, fence) in [(vec![FLOOR], small), (vec![FLOOR, [0.5, 0.0, 0.26]], lane)] {
+            let (track, seen) = battery_landing_among(|_| neighbours.clone(), Some(fence));
             let mean_z = |from_s: f64, to_s: f64| {
                 let z: Vec<f64> = track.iter().filter(|(t, _)| (from_s..to_s).contains(t)).map(|(_, p)| p[2]).collect();
                 z.iter().sum::<f64>() / z.len() as f64
             };
             let (settled, end) = (mean_z(16.0, 20.0), mean_z(36.0, 40.0));
-            let closest_other = neighbours[1..]
-                .iter()
-                .flat_map(|n| track.iter().map(move |(_, p)| (0..3).map(|i| (p[i] - n[i]).powi(2)).sum::<f64>().sqrt()))
-                .fold(f64::INFINITY, f64::min);
-            let lowest = lowest_over(&track, neighbours[0]);
+            let (lowest, closest_other) = clearances(&track, &seen, 0);
             println!(
                 "boxed in with {} neighbours: waits {settled:.4} m (16-20 s), {end:.4} m (36-40 s); \
                  never lower than {lowest:.3} m over the one under it; others no closer than {closest_other:.3} m",
                 neighbours.len()
             );
             assert!(lowest > 0.29, "came down to {lowest:.3} m over the neighbour");
-            assert!((settled - end).abs() < 0.005, "crept from {settled:.4} to {end:.4} m");
-            assert!(closest_other >= 0.3, "passed {closest_other:.3} m from another neighbour");
-            assert!(highest(&track) < track[0].1[2] + 0.02, "climbed");
+            assert!((settled - end).abs() < 0.001, "crept from {settled:.4} to {end:.4} m");
+            assert!(closest_other >= 0.34, "passed {closest_other:.3} m from another neighbour");
+            assert_eq!(climbed(&track), None, "climbed");
             assert!(track.iter().all(|(_, p)| fence.contains(*p)), "left the fence");
         }
+    }
+
+    #[test]
+    fn a_sidestep_whose_spot_is_taken_finds_another_and_lands_clear_of_both() {
+        let fence =
+            Geofence { min_m: [-0.6, -0.6, -0.1], max_m: [0.6, 0.6, 1.5], hard_margin_m: 0.3, max_speed_m_s: 1.0 };
+        // A second vehicle lands at 9 s where the sidestep (east, from 8 s) was going.
+        let onto_the_spot = |t: f64| vec![FLOOR, if t < 9.0 { [-3.0, 3.0, 0.0] } else { [0.35, 0.0, 0.0] }];
+        let (track, seen) = battery_landing_among(onto_the_spot, Some(fence));
+        let (_, last) = track[track.len() - 1];
+        let (over_first, _) = clearances(&track, &seen, 0);
+        let (over_second, closest_to_first) = clearances(&track, &seen, 1);
+        let end = &seen[seen.len() - 1];
+        let beside = |n: [f64; 3]| (last[0] - n[0]).hypot(last[1] - n[1]);
+        println!(
+            "spot taken: landed at {last:?}, {:.3} and {:.3} m beside them; never lower than {over_first:.3} and \
+             {over_second:.3} m over them in their columns; no closer than {closest_to_first:.3} m to the first",
+            beside(end[0]),
+            beside(end[1])
+        );
+        assert!(last[2] < 0.03, "on the floor at the end: {last:?}");
+        assert!(beside(end[0]) >= 0.33 && beside(end[1]) >= 0.33, "landed too close: {last:?}");
+        assert!(over_first > 0.29 && over_second > 0.29, "came down over one: {over_first:.3}, {over_second:.3}");
+        assert_eq!(climbed(&track), None, "climbed");
+        assert!(track.iter().all(|(_, p)| fence.contains(*p)), "left the fence");
+    }
+
+    #[test]
+    fn a_neighbour_coming_back_under_a_descending_landing_holds_it_and_never_lifts_it() {
+        // Boxed in by a small fence over one on the floor; it leaves at 20 s,
+        // so the landing goes down, and is back under it at 20.5 s.
+        let small =
+            Geofence { min_m: [-0.2, -0.2, -0.1], max_m: [0.2, 0.2, 1.5], hard_margin_m: 0.3, max_speed_m_s: 1.0 };
+        let leaves_and_returns = |t: f64| vec![if (20.0..20.5).contains(&t) { [-3.0, 3.0, 0.0] } else { FLOOR }];
+        let (track, _) = battery_landing_among(leaves_and_returns, Some(small));
+        let at = |t_s: f64| track.iter().find(|(t, _)| *t >= t_s).unwrap().1[2];
+        let after: Vec<f64> = track.iter().filter(|(t, _)| *t >= 20.5).map(|(_, p)| p[2]).collect();
+        let (lowest_after, highest_after) =
+            after.iter().fold((f64::INFINITY, f64::MIN), |(l, h), z| (l.min(*z), h.max(*z)));
+        let waits = after[after.len() - 1];
+        println!(
+            "neighbour back under it: {:.3} m at 20 s, {:.3} m at 20.5 s, then {lowest_after:.3} to \
+             {highest_after:.3} m, waiting at {waits:.3} m",
+            at(20.0),
+            at(20.5)
+        );
+        assert!(at(20.5) < at(20.0) - 0.01, "the landing went on down while the column was free");
+        // It stops where the neighbour found it: braking from the descent, then back there, never higher.
+        assert!(lowest_after > at(20.5) - 0.025, "went on down over it: {lowest_after:.3} m");
+        assert!(highest_after < at(20.5) + 0.005, "rose to {highest_after:.3} m");
+        assert!((waits - at(20.5)).abs() < 0.005, "waits at {waits:.3} m");
+        assert!(track.iter().all(|(_, p)| small.contains(*p)), "left the fence");
     }
 
     #[test]

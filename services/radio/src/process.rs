@@ -557,8 +557,10 @@ async fn session(
                     _ => {}
                 }
                 counters.setpoints += u64::from(matches!(decision, Outgoing::Setpoint(_) | Outgoing::UnlockThen(_)));
-                if let Err(e) = service::send(cf, decision, newest.as_ref()).await {
-                    return Ok(lost(e));
+                match service::send(cf, decision, newest.as_ref()).await {
+                    Ok(service::Sent::All) => {}
+                    Ok(service::Sent::UnlockOnly) => gate.unlock_only(),
+                    Err(e) => return Ok(lost(e)),
                 }
             }
             Some(sample) = logs.recv() => {

@@ -169,6 +169,8 @@ pub struct SetpointGate {
     last_sent: Option<(u64, u64)>,
     /// Whether the last setpoint sent had thrust above 0.
     flying: bool,
+    /// `flying` and `last_sent` before the last unlock, for [`Self::unlock_only`].
+    before_unlock: (bool, Option<(u64, u64)>),
     /// The newest pose forwarded: its capture time, ns, and height, m, world z.
     last_pose: Option<(u64, f64)>,
     /// Why the motors may not unlock on the floor now, if they may not.
@@ -193,6 +195,9 @@ impl SetpointGate {
                     sent_stamp != stamp || now_ns.saturating_sub(sent_at) >= REPEAT_AFTER_NS
                 });
                 let first = !std::mem::replace(&mut self.unlocked, true);
+                if first {
+                    self.before_unlock = (self.flying, self.last_sent);
+                }
                 if first || due {
                     self.last_sent = Some((stamp, now_ns));
                     self.flying = rpyt.thrust > 0;
@@ -216,6 +221,14 @@ impl SetpointGate {
             }
             None => Outgoing::Nothing,
         }
+    }
+
+    /// Only the unlock of the last [`Outgoing::UnlockThen`] went out
+    /// ([`Sent::UnlockOnly`]): the setpoint after it counts as never sent, so
+    /// the vehicle is as flying as it was before, and the next fresh setpoint
+    /// goes at once.
+    pub fn unlock_only(&mut self) {
+        (self.flying, self.last_sent) = self.before_unlock;
     }
 
     /// A tracked pose went to the Crazyflie as external pose: the height a
@@ -502,32 +515,43 @@ impl Default for LinkHealth {
     }
 }
 
+/// What [`send`] handed to the link.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Sent {
+    /// Everything the gate decided.
+    All,
+    /// The thrust unlock, but not the setpoint after it: the unlock's
+    /// hand-off took that setpoint past its freshness (tell the gate,
+    /// [`SetpointGate::unlock_only`]).
+    UnlockOnly,
+}
+
 /// Send what the gate decided from `newest`, the setpoint it was given. The
-/// setpoint that follows a thrust unlock is dropped if the unlock's hand-off
-/// took `newest` past [`MAX_SETPOINT_AGE_NS`] (the next tick decides afresh).
+/// setpoint that follows a thrust unlock goes only if `newest` is still fresh
+/// once the unlock is handed over ([`MAX_SETPOINT_AGE_NS`], [`MAX_POSE_AGE_NS`]).
 pub async fn send(
     cf: &Crazyflie,
     decision: Outgoing,
     newest: Option<&AttitudeSetpoint>,
-) -> Result<(), crazyflie_lib::Error> {
+) -> Result<Sent, crazyflie_lib::Error> {
     let rpyt = |r: Rpyt| cf.commander.setpoint_rpyt(r.roll_deg, r.pitch_deg, r.yaw_deg, r.thrust);
     match decision {
         Outgoing::UnlockThen(r) => {
             rpyt(Rpyt::UNLOCK).await?;
-            let stale_at_ns = newest.map_or(0, |sp| sp.header.timestamp_ns.saturating_add(MAX_SETPOINT_AGE_NS));
-            if ipc_types::monotonic_now_ns() > stale_at_ns {
-                return Ok(());
+            if !newest.is_some_and(|sp| is_fresh(sp, ipc_types::monotonic_now_ns())) {
+                return Ok(Sent::UnlockOnly);
             }
-            rpyt(r).await
+            rpyt(r).await?;
         }
-        Outgoing::Setpoint(r) => rpyt(r).await,
-        Outgoing::Stop => stop(cf).await,
+        Outgoing::Setpoint(r) => rpyt(r).await?,
+        Outgoing::Stop => stop(cf).await?,
         Outgoing::Land(plan) => {
             cf.commander.notify_setpoint_stop(0).await?;
-            cf.high_level_commander.land(plan.target_z_m, None, plan.duration_s, None).await
+            cf.high_level_commander.land(plan.target_z_m, None, plan.duration_s, None).await?;
         }
-        Outgoing::Nothing => Ok(()),
+        Outgoing::Nothing => {}
     }
+    Ok(Sent::All)
 }
 
 /// A stop setpoint, then `notify_setpoint_stop` (no grace period).
@@ -657,6 +681,28 @@ mod tests {
         for t in 101..400 {
             assert_eq!(gate.tick(t * ms, Some(&last)), Outgoing::Nothing, "{t} ms");
         }
+    }
+
+    #[test]
+    fn a_setpoint_dropped_after_its_unlock_leaves_the_vehicle_as_flying_as_it_was() {
+        let ms = 1_000_000;
+        // On the floor: only the unlock went; when setpoints age the motors stop, no onboard land.
+        let mut floor = SetpointGate::default();
+        floor.pose_forwarded(&pose_at(100 * ms, 0.015));
+        assert!(matches!(floor.tick(101 * ms, Some(&setpoint(100 * ms, 40000.0))), Outgoing::UnlockThen(_)));
+        floor.unlock_only();
+        assert!(!floor.flying());
+        assert_eq!(floor.tick(151 * ms, Some(&setpoint(100 * ms, 40000.0))), Outgoing::Stop);
+        // In the air after a reconnect: still flying, so it lands onboard.
+        let (mut air, last) = streamed(40000.0, 0.5);
+        air.new_link();
+        let next = setpoint(last.header.timestamp_ns + 5 * ms, 40000.0);
+        air.pose_forwarded(&pose_at(next.header.timestamp_ns, 0.5));
+        assert!(matches!(air.tick(next.header.timestamp_ns + ms, Some(&next)), Outgoing::UnlockThen(_)));
+        air.unlock_only();
+        assert!(air.flying());
+        let stale_at = next.header.timestamp_ns + MAX_SETPOINT_AGE_NS + 1;
+        assert!(matches!(air.tick(stale_at, Some(&next)), Outgoing::Land(_)));
     }
 
     #[test]
