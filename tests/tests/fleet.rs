@@ -280,3 +280,17 @@ fn a_vehicle_pushed_over_its_neighbour_holds_never_lands_onto_it_and_lands_besid
     assert!(cf2_last[2] < 0.05 && beside >= 0.3, "cf2 ends at {cf2_last:?}, {beside:.3} m beside cf1");
     assert!(highest_from(cf2, 12.0) < highest_before(cf2, 12.0) + 0.02, "cf2 climbed");
 }
+
+#[test]
+fn a_controller_refuses_itself_as_its_own_neighbour() {
+    let bus = Bus::new("fleet-self");
+    let out = bus
+        .command("controller")
+        .args(["--vehicle", "cf1", "--neighbour", "cf1", "--min-separation-m", "0.3"])
+        .output()
+        .unwrap();
+    let said = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "started: {said}");
+    assert!(said.contains("--neighbour cf1: a vehicle is not its own neighbour"), "{said}");
+    assert!(bus.leftovers().is_empty(), "{:?}", bus.leftovers());
+}

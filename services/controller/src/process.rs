@@ -101,6 +101,10 @@ pub fn main() -> anyhow::Result<()> {
     anyhow::ensure!(args.floor_z_m.is_finite(), "--floor-z-m must be a finite height, got {}", args.floor_z_m);
     let ground_z = args.floor_z_m + vehicle_params.geometry.contact_offset_m;
     let vehicle = &args.vehicle.name;
+    anyhow::ensure!(
+        !args.neighbours.contains(vehicle),
+        "--neighbour {vehicle}: a vehicle is not its own neighbour (its poses would bar its own landing)"
+    );
     let node = node_with_prefix("controller", None)?;
     let poses = open_subscriber::<Pose>(&node, vehicle)?;
     let commands = open_subscriber::<PositionCommand>(&node, vehicle)?;
