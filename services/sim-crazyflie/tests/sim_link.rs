@@ -21,6 +21,19 @@ async fn connected() -> (crazyflie_lib::Crazyflie, SimHandle) {
     (cf, handle)
 }
 
+/// A level setpoint at 30 000 PWM, computed `age_ns` ago (from no pose).
+fn level_setpoint(age_ns: u64) -> AttitudeSetpoint {
+    AttitudeSetpoint {
+        header: SampleHeader::new(monotonic_now_ns() - age_ns, 0),
+        pose_timestamp_ns: 0,
+        compute_ns: 0,
+        roll_rad: 0.0,
+        pitch_rad: 0.0,
+        yaw_rad: 0.0,
+        thrust_pwm: 30000.0,
+    }
+}
+
 fn rate_hz(times: &[Instant]) -> f64 {
     let span = (*times.last().unwrap() - times[0]).as_secs_f64();
     (times.len() - 1) as f64 / span
@@ -187,15 +200,7 @@ async fn after_a_link_loss_the_lib_sees_the_disconnect_and_a_new_connection_find
     assert!(sample.data.timestamp as f64 / 1000.0 >= before, "the same vehicle, its clock running on");
     let mut gate = SetpointGate::default();
     gate.new_link();
-    let sp = AttitudeSetpoint {
-        header: SampleHeader::now(0),
-        pose_timestamp_ns: 0,
-        compute_ns: 0,
-        roll_rad: 0.0,
-        pitch_rad: 0.0,
-        yaw_rad: 0.0,
-        thrust_pwm: 30000.0,
-    };
+    let sp = level_setpoint(0);
     let decision = gate.tick(monotonic_now_ns(), Some(&sp));
     assert!(matches!(decision, service::Outgoing::UnlockThen(_)), "a new link unlocks first");
     service::send(&cf, decision, Some(&sp)).await.unwrap();
@@ -297,15 +302,7 @@ async fn a_legacy_setpoint_ends_the_land_and_an_emergency_stop_wins_over_it() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_setpoint_after_a_thrust_unlock_goes_only_while_it_is_fresh() {
     let (cf, sim) = connected().await;
-    let setpoint_at = |age_ns: u64| AttitudeSetpoint {
-        header: SampleHeader::new(monotonic_now_ns() - age_ns, 0),
-        pose_timestamp_ns: 0,
-        compute_ns: 0,
-        roll_rad: 0.0,
-        pitch_rad: 0.0,
-        yaw_rad: 0.0,
-        thrust_pwm: 30000.0,
-    };
+    let setpoint_at = level_setpoint;
     let unlock_then =
         service::Outgoing::UnlockThen(radio::convert::Rpyt { thrust: 30000, ..radio::convert::Rpyt::UNLOCK });
     let sent = |sim: &SimHandle| sim.uplink().iter().filter(|r| matches!(r.packet, Uplink::Setpoint(_))).count();
