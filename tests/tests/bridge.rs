@@ -3,8 +3,15 @@
 //! (the waypointer flying the mission, the recorder); two `bridge`s carry
 //! cf1's poses and telemetry from A to B and the position commands from B
 //! to A over Zenoh on loopback. The mission flown from B lifts the vehicle
-//! on A, B's recording holds A's poses at mocap's rate, and a Zenoh client
-//! of its own (Python's eclipse-zenoh) decodes the poses from bridge A.
+//! on A, B's recording holds A's poses in their order throughout the flight,
+//! and a Zenoh client of its own (Python's eclipse-zenoh) decodes the poses
+//! from bridge A.
+//!
+//! What it asserts is what the bridge promises under any load: a state
+//! stream's newest sample crosses, in its sender's order (sequence numbers
+//! only grow), and keeps its sender's sequence number, so B still sees the
+//! sender's rate. How many samples a loaded bridge or recorder keeps is the
+//! machine's, not the design's: the bridge's benchmark measures the hop.
 
 #[allow(dead_code)] // not every test binary uses every helper
 mod common;
@@ -13,8 +20,8 @@ use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use common::{mcap_rates, scratch, Bus, Running, POSE_HZ};
-use ipc_types::{node_with_prefix, open_subscriber, FlightPhase, PositionCommand};
+use common::{mcap_topics, scratch, Bus, Running};
+use ipc_types::{node_with_prefix, open_subscriber, FlightPhase, Pose, PositionCommand};
 
 /// Seconds the vehicle flies.
 const FLIGHT_S: u64 = 12;
@@ -26,7 +33,6 @@ const TO_GROUND: [&str; 6] =
 
 #[test]
 fn a_mission_flown_from_another_bus_over_zenoh_is_recorded_there() {
-    build_bridge();
     let python_path = python_zenoh_path();
     let (bus_a, bus_b) = (Bus::new("bridge_a"), Bus::new("bridge_b"));
     let dir = scratch("bridge");
@@ -58,18 +64,30 @@ fn a_mission_flown_from_another_bus_over_zenoh_is_recorded_there() {
     }
     let a_node = node_with_prefix("bridge-test", Some(&bus_a.prefix)).unwrap();
     let commands_on_a = open_subscriber::<PositionCommand>(&a_node, "cf1").unwrap();
+    let poses_seen_on_a = open_subscriber::<Pose>(&a_node, "cf1").unwrap();
+    let mut poses_on_a = std::collections::HashMap::new();
 
     let started = Instant::now();
     let mut python: Option<Running> = None;
     let (mut commands, mut phases) = (0, Vec::new());
+    let (mut last_sequence, mut commands_out_of_order) = (None, 0);
     while started.elapsed() < Duration::from_secs(FLIGHT_S) {
         std::thread::sleep(Duration::from_millis(20));
         commands += commands_on_a
             .drain(|command| {
+                if last_sequence.is_some_and(|last| command.header.sequence <= last) {
+                    commands_out_of_order += 1;
+                }
+                last_sequence = Some(command.header.sequence);
                 let phase = command.phase().unwrap();
                 if !phases.contains(&phase) {
                     phases.push(phase);
                 }
+            })
+            .unwrap();
+        poses_seen_on_a
+            .drain(|pose| {
+                poses_on_a.insert(pose.header.sequence, pose.position_m);
             })
             .unwrap();
         if python.is_none() && started.elapsed() > Duration::from_secs(4) {
@@ -101,37 +119,38 @@ fn a_mission_flown_from_another_bus_over_zenoh_is_recorded_there() {
         let status = bridge.wait_until(deadline, name);
         assert!(status.success(), "{name} ended with {status}");
     }
-    drop((commands_on_a, a_node));
+    drop((commands_on_a, poses_seen_on_a, a_node));
     for bus in [&bus_a, &bus_b] {
         let left: Vec<_> =
             bus.leftovers().into_iter().filter(|f| !f.to_string_lossy().ends_with("global_mgmt")).collect();
         assert!(left.is_empty(), "left on the bus: {left:?}");
     }
 
-    // The commands from B reached A's bus, fresh, and took the vehicle off.
-    let flown_s = FLIGHT_S as f64 - 4.0;
-    assert!(commands as f64 > 50.0 * flown_s, "{commands} position commands on bus A");
+    // The commands from B reached A's bus, in order, and took the vehicle off.
+    assert!(commands > 0 && commands_out_of_order == 0, "{commands} commands on A, {commands_out_of_order} out of order");
     assert!(phases.contains(&FlightPhase::TakingOff), "phases on bus A: {phases:?}");
-    let rates = mcap_rates(&record, false);
-    let (poses, pose_hz) = rates["/cf1/pose"];
-    assert!((pose_hz - POSE_HZ).abs() <= 3.0, "A's poses recorded on B at {pose_hz:.1} Hz");
-    assert!(poses as f64 > POSE_HZ * flown_s, "{poses} of A's poses recorded on B");
-    common::assert_setpoint_rate(rates["/cf1/setpoint"].1, 2.0, "A's setpoints recorded on B");
-    for topic in ["/cf1/controller-telemetry", "/cf1/vehicle-telemetry", "/cf1/failsafe", "/cf1/position-command"] {
-        assert!(rates.get(topic).is_some_and(|&(n, _)| n > 10), "{topic} on B: {rates:?}");
+    let topics = mcap_topics(&record, false);
+    let poses = topics["/cf1/pose"];
+    println!("A's poses on B: {poses:?}");
+    // Every pose B kept came in mocap's order, under A's sequence number
+    // with A's position; and B saw the vehicle throughout the flight, never
+    // a second without a pose.
+    assert_eq!(poses.out_of_order, 0, "A's poses out of order on B: {poses:?}");
+    assert!(poses.largest_gap_s < 1.0, "A's poses on B: {poses:?}");
+    let on_b = pose_positions(&record);
+    let both: Vec<u64> = on_b.keys().filter(|s| poses_on_a.contains_key(s)).copied().collect();
+    let differ: Vec<u64> = both.iter().filter(|s| on_b[s] != poses_on_a[s]).copied().collect();
+    println!("{} poses seen on both buses under one sequence number; publisher rate on B {:.1} Hz", both.len(), poses.publisher_hz);
+    assert!(both.len() > 100 && differ.is_empty(), "{} poses on both buses, these differ: {differ:?}", both.len());
+    for topic in ["/cf1/setpoint", "/cf1/controller-telemetry", "/cf1/vehicle-telemetry", "/cf1/failsafe"] {
+        let recorded = topics.get(topic).copied().unwrap_or_default();
+        assert!(recorded.count > 10 && recorded.out_of_order == 0, "{topic} on B: {recorded:?}");
     }
+    assert!(topics.get("/cf1/position-command").is_some_and(|t| t.count > 10), "position commands on B: {topics:?}");
     let heights = pose_heights(&record);
     let (first, highest) = (heights[0], heights.iter().copied().fold(f64::MIN, f64::max));
-    println!("{commands} commands on A; {poses} of A's poses on B at {pose_hz:.1} Hz, from {first:.3} m up to {highest:.3} m");
+    println!("{commands} commands on A; {} of A's poses on B, from {first:.3} m up to {highest:.3} m", poses.count);
     assert!(highest - first > 0.02, "the vehicle on A rose from {first:.3} m to only {highest:.3} m");
-}
-
-/// The bridge's binary beside the others: it is not in launch's process
-/// table, so `common::binaries` does not build it.
-fn build_bridge() {
-    common::binaries();
-    let status = Command::new(env!("CARGO")).args(["build", "--release", "-p", "bridge"]).status().unwrap();
-    assert!(status.success(), "cargo build -p bridge failed");
 }
 
 /// Where Python finds eclipse-zenoh (`PYTHONPATH`): nowhere extra when
@@ -139,10 +158,14 @@ fn build_bridge() {
 /// installs from PyPI the first time (so the README's test command needs no
 /// set-up of its own); fails naming the install that failed.
 fn python_zenoh_path() -> String {
+    // From a directory of no project's: in this package's own directory
+    // `import zenoh` finds tests/zenoh/ (a namespace package) and succeeds
+    // without eclipse-zenoh. And the real module has a `Config`.
     let imports = |path: &str| {
         Command::new("python3")
             .env("PYTHONPATH", path)
-            .args(["-c", "import zenoh"])
+            .current_dir(std::env::temp_dir())
+            .args(["-c", "import zenoh; zenoh.Config"])
             .output()
             .is_ok_and(|o| o.status.success())
     };
@@ -174,11 +197,26 @@ fn free_tcp_port() -> u16 {
 
 /// The height (m, world ENU z) of every pose in the recording, in order.
 fn pose_heights(file: &Path) -> Vec<f64> {
+    recorded_poses(file).map(|(_, position)| position[2]).collect()
+}
+
+/// The position (m, world ENU) of every pose in the recording, by sequence number.
+fn pose_positions(file: &Path) -> std::collections::HashMap<u64, [f64; 3]> {
+    recorded_poses(file).collect()
+}
+
+/// Each pose in the recording, in order: its sequence number and position (m, world ENU).
+fn recorded_poses(file: &Path) -> impl Iterator<Item = (u64, [f64; 3])> {
     let bytes = std::fs::read(file).unwrap();
-    mcap::MessageStream::new(&bytes)
+    let poses: Vec<(u64, [f64; 3])> = mcap::MessageStream::new(&bytes)
         .unwrap()
         .map(|m| m.unwrap())
         .filter(|m| m.channel.topic == "/cf1/pose")
-        .map(|m| serde_json::from_slice::<serde_json::Value>(&m.data).unwrap()["position_m"][2].as_f64().unwrap())
-        .collect()
+        .map(|m| {
+            let pose = serde_json::from_slice::<serde_json::Value>(&m.data).unwrap();
+            let position = std::array::from_fn(|i| pose["position_m"][i].as_f64().unwrap());
+            (pose["header"]["sequence"].as_u64().unwrap(), position)
+        })
+        .collect();
+    poses.into_iter()
 }

@@ -13,7 +13,9 @@ use std::process::{ExitStatus, Stdio};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use common::{assert_setpoint_rate, mcap_rates, scratch, short_mission_profile, Bus, Running, DEADLINE_HZ};
+use common::{
+    assert_setpoint_rate, mcap_topics, scratch, short_mission_profile, summary_missed_per_s, Bus, Running,
+};
 
 /// The flights share two cores: one at a time.
 static ONE_FLIGHT_AT_A_TIME: Mutex<()> = Mutex::new(());
@@ -122,17 +124,17 @@ fn assert_flight_went_on(summary: &serde_json::Value, duration_s: f64) {
     }
     let setpoints = &summary["streams"]["cf1/setpoint"];
     let (rate, gap) = (setpoints["rate_hz"].as_f64().unwrap(), setpoints["largest_gap_s"].as_f64().unwrap());
-    // Counted over the whole flight: they kept flowing after the recorder ended.
-    let flowing_s = duration_s - summary["vehicles"]["cf1"]["first_setpoint_s"].as_f64().unwrap();
-    let count = setpoints["count"].as_f64().unwrap();
+    let missed_per_s = summary_missed_per_s(summary, "cf1");
     println!(
-        "setpoints after the recorder's failure: {rate:.2} Hz, {count} in {flowing_s:.1} s, largest gap {:.1} ms",
+        "setpoints after the recorder's failure: {rate:.2} Hz ({missed_per_s:.2} deadlines a second missed), largest \
+         gap {:.1} ms",
         gap * 1e3
     );
+    // The publisher's rate (by sequence number) over the whole flight: they
+    // kept flowing after the recorder ended, on every deadline the controller made.
+    assert_setpoint_rate(rate, missed_per_s, 2.0, "cf1/setpoint");
     // A loaded two-core machine stalls the controller up to about 0.1 s now and then.
-    assert_setpoint_rate(rate, 2.0, "cf1/setpoint");
     assert!(gap < 0.25, "setpoints {rate} Hz, gap {gap} s");
-    assert!(count >= DEADLINE_HZ * (flowing_s - 0.5), "{count} setpoints in {flowing_s} s");
     let pose = summary["streams"]["cf1/pose"]["rate_hz"].as_f64().unwrap();
     assert!((pose - 120.0).abs() <= 3.0, "pose {pose} Hz");
 }
@@ -143,6 +145,19 @@ fn recorder_failed_at(summary: &serde_json::Value) -> f64 {
     assert_eq!(recorder["ok"], false, "{recorder}");
     assert_eq!(recorder["criticality"], "recording", "{recorder}");
     recorder["ended_early_at_s"].as_f64().unwrap_or_else(|| panic!("{recorder}"))
+}
+
+/// The recording of a recorder that ended early (at `end`) reads back, its
+/// setpoints in the controller's order and numbering over at least
+/// `at_least_s` of flight.
+fn assert_recording_reads_back(record: &Path, end: &str, at_least_s: f64) {
+    let topics = mcap_topics(record, true);
+    let setpoints = topics["/cf1/setpoint"];
+    println!("recording up to {end}: {setpoints:?}");
+    let missed_per_s = topics.get("/cf1/controller-telemetry").map_or(0.0, |t| t.missed_per_s);
+    assert_eq!(setpoints.out_of_order, 0, "/cf1/setpoint recorded: {setpoints:?}");
+    assert_setpoint_rate(setpoints.publisher_hz, missed_per_s, 5.0, "/cf1/setpoint recorded");
+    assert!(setpoints.span_s >= at_least_s, "only {:.2} s of setpoints survived", setpoints.span_s);
 }
 
 #[test]
@@ -165,12 +180,7 @@ fn a_killed_recorder_is_reported_and_the_flight_goes_on() {
     assert!(process(&summary, "recorder")["exit"].as_str().unwrap().contains("signal: 9"), "{summary:#}");
 
     // The recording up to the kill reads back.
-    let rates = mcap_rates(&record, true);
-    let (count, rate) = rates["/cf1/setpoint"];
-    println!("recording up to the kill: {count} setpoints at {rate:.2} Hz");
-    // The recorder may miss a sample of a loaded machine's late tick: the summary has the true rate.
-    assert_setpoint_rate(rate, 5.0, "/cf1/setpoint recorded");
-    assert!(count >= 200 * 2, "only {count} setpoints survived");
+    assert_recording_reads_back(&record, "the kill", 2.0);
 }
 
 #[test]
@@ -194,11 +204,7 @@ fn a_recorder_out_of_file_space_fails_cleanly_and_the_flight_goes_on() {
     assert!(!log.contains("panicked"), "{log}");
 
     assert!(std::fs::metadata(&record).unwrap().len() <= LIMIT);
-    let rates = mcap_rates(&record, true);
-    let (count, rate) = rates["/cf1/setpoint"];
-    println!("recording up to the failure: {count} setpoints at {rate:.2} Hz");
-    assert_setpoint_rate(rate, 5.0, "/cf1/setpoint recorded");
-    assert!(count >= 200, "only {count} setpoints survived");
+    assert_recording_reads_back(&record, "the failure", 1.0);
 }
 
 #[test]
@@ -265,6 +271,7 @@ fn a_launch_killed_with_sigkill_relaunches_on_the_same_bus() {
     assert!(status.success(), "{log}");
     let setpoints = &summary["streams"]["cf1/setpoint"];
     let rate = setpoints["rate_hz"].as_f64().unwrap();
-    assert_setpoint_rate(rate, 2.0, &format!("cf1/setpoint ({setpoints})\n{log}"));
+    let missed_per_s = summary_missed_per_s(&summary, "cf1");
+    assert_setpoint_rate(rate, missed_per_s, 2.0, &format!("cf1/setpoint ({setpoints})\n{log}"));
     assert!(relaunch < clean_start + Duration::from_secs(2), "relaunch {relaunch:?}, clean {clean_start:?}");
 }

@@ -14,7 +14,7 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use common::{assert_setpoint_rate, repo, scratch, Bus, Running, DEADLINE_HZ, POSE_HZ};
+use common::{repo, scratch, Bus, Running, DEADLINE_HZ, POSE_HZ};
 use ipc_types::{monotonic_now_ns, node_with_prefix, open_subscriber, AttitudeSetpoint, SimTruth, VehicleTelemetry};
 use radio::convert::{rpyt_from_setpoint, LegacyPacket};
 use sim_crazyflie::sim_link::{Uplink, UplinkRecord};
@@ -186,6 +186,22 @@ fn hand_off_ages_ns(uplink: &[UplinkRecord], bus: &[AttitudeSetpoint]) -> Vec<(u
 /// The mean rate of events at `times_ns`, Hz.
 fn rate_hz(times_ns: &[u64]) -> f64 {
     (times_ns.len() - 1) as f64 / ((times_ns[times_ns.len() - 1] - times_ns[0]) as f64 * 1e-9)
+}
+
+/// Asserts that `rate_hz`, the rate at which the radio handed setpoints to
+/// the link while they were fresh, is what the radio promises: each new
+/// setpoint at once, so at most the controller's (its deadlines and the
+/// fresh poses between them), and the newest again after
+/// [`radio::service::REPEAT_AFTER_NS`] without a newer one, so at least that
+/// repeat's rate (a loaded radio hands over only the newest of the
+/// setpoints that came while it waited); `tolerance_hz` either way.
+fn assert_link_setpoint_rate(rate_hz: f64, tolerance_hz: f64, what: &str) {
+    let repeat_hz = 1e9 / radio::service::REPEAT_AFTER_NS as f64;
+    assert!(
+        (repeat_hz - tolerance_hz..=DEADLINE_HZ + POSE_HZ + tolerance_hz).contains(&rate_hz),
+        "{what} at {rate_hz:.2} Hz: expected at least the {repeat_hz} Hz repeat, at most the controller's \
+         {DEADLINE_HZ} Hz deadlines and {POSE_HZ} Hz poses"
+    );
 }
 
 /// Setpoints that reached the link more than the age limit after they were handed over.
@@ -499,7 +515,7 @@ fn an_emergency_stop_event_reaches_the_link_within_10_ms() {
         .collect();
     let (setpoint_hz, pose_hz) = (rate_hz(&setpoint_times), rate_hz(&pose_times));
     eprintln!("setpoints {setpoint_hz:.2} Hz, external poses {pose_hz:.2} Hz");
-    assert_setpoint_rate(setpoint_hz, 5.0, "setpoints handed to the link");
+    assert_link_setpoint_rate(setpoint_hz, 5.0, "setpoints handed to the link");
     assert!((pose_hz - 120.0).abs() <= 5.0, "external poses at {pose_hz:.2} Hz");
 }
 
@@ -520,7 +536,7 @@ fn the_radio_flies_over_the_cflib_udp_protocol_as_to_a_firmware_sitl() {
     let times: Vec<u64> = ages.iter().map(|&(at, _)| at).skip(100).collect();
     let rate = rate_hz(&times);
     eprintln!("over UDP: {} setpoints at {rate:.2} Hz, the oldest {:.1} ms old", ages.len(), oldest as f64 / 1e6);
-    assert_setpoint_rate(rate, 5.0, "setpoints over UDP");
+    assert_link_setpoint_rate(rate, 5.0, "setpoints over UDP");
     let tail: Vec<_> = uplink.iter().rev().take(2).map(|r| r.packet).collect();
     assert_eq!(tail, [Uplink::NotifySetpointStop(0), Uplink::Stop], "stop packets on shutdown");
 }

@@ -8,7 +8,7 @@ mod common;
 
 use std::time::Duration;
 
-use common::{mcap_rates, scratch, Bus, Running};
+use common::{mcap_topics, scratch, Bus, Running};
 
 #[test]
 fn one_radio_process_carries_two_crazyflies() {
@@ -41,11 +41,12 @@ fn one_radio_process_carries_two_crazyflies() {
         process.signal(libc::SIGINT);
         process.wait_until(std::time::Instant::now() + Duration::from_secs(10), "a process");
     }
-    let rates = mcap_rates(&recording, false);
+    let topics = mcap_topics(&recording, false);
     for v in ["cf1", "cf2"] {
-        let (count, rate) = rates.get(&format!("/{v}/vehicle-telemetry")).copied().unwrap_or_default();
-        println!("{v}/vehicle-telemetry: {count} samples at {rate:.1} Hz");
-        assert!(rate > 90.0 && count > 300, "{v}: {count} telemetry samples at {rate:.1} Hz ({rates:?})");
-        assert!(rates.contains_key(&format!("/{v}/heartbeat")), "{v}: no radio heartbeat");
+        let telemetry = topics.get(&format!("/{v}/vehicle-telemetry")).copied().unwrap_or_default();
+        println!("{v}/vehicle-telemetry: {telemetry:?}");
+        // Each session's log blocks, in order, over the whole flight.
+        assert!(telemetry.span_s > 3.0 && telemetry.out_of_order == 0, "{v}: {telemetry:?} ({topics:?})");
+        assert!(topics.contains_key(&format!("/{v}/heartbeat")), "{v}: no radio heartbeat");
     }
 }

@@ -10,7 +10,7 @@ mod common;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use common::{assert_setpoint_rate, repo, scratch, Bus, Running};
+use common::{assert_setpoint_rate, repo, scratch, summary_missed_per_s, Bus, Running};
 
 /// The mission (2 s idle, five take-offs and landings of 15 s) and a little more, s.
 const FLIGHT_S: u64 = 154;
@@ -65,7 +65,7 @@ fn the_radio_over_the_simulated_link_tracks_the_mission_like_sim_plant() {
     assert!(processes(&radio).iter().any(|p| p.ends_with("/radio")), "{:?}", processes(&radio));
     assert!(processes(&plant).iter().any(|p| p.ends_with("/sim-plant")), "{:?}", processes(&plant));
     let setpoint_hz = radio["streams"]["cf1/setpoint"]["rate_hz"].as_f64().unwrap();
-    assert_setpoint_rate(setpoint_hz, 2.0, "cf1/setpoint");
+    assert_setpoint_rate(setpoint_hz, summary_missed_per_s(&radio, "cf1"), 2.0, "cf1/setpoint");
 
     // Steady-state errors are about a millimetre (the take-offs hover that
     // high in the cushion, the landings aim that far into the floor): within

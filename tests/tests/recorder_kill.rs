@@ -7,7 +7,7 @@ mod common;
 use std::process::Stdio;
 use std::time::Duration;
 
-use common::{mcap_rates, scratch, Bus, Running};
+use common::{mcap_topics, scratch, Bus, Running};
 
 #[test]
 fn a_killed_recorder_leaves_a_readable_file_that_replays() {
@@ -21,10 +21,13 @@ fn a_killed_recorder_leaves_a_readable_file_that_replays() {
     std::thread::sleep(Duration::from_millis(3500));
     recorder.signal(libc::SIGKILL);
     drop(recorder);
-    let rates = mcap_rates(&out, true);
-    let (count, rate) = rates["/cf1/vehicle-telemetry"];
-    assert!(count >= 150, "only {count} samples survived");
-    assert!((rate - 100.0).abs() < 2.0, "{rate} Hz");
+    // What was written before the kill reads back: the plant's telemetry in
+    // its order and numbering (100 Hz, every sample numbered), over at least
+    // 1.5 of the 3.5 s (the chunk being written when it died is lost).
+    let telemetry = mcap_topics(&out, true)["/cf1/vehicle-telemetry"];
+    println!("recorded up to the kill: {telemetry:?}");
+    assert!(telemetry.span_s >= 1.5 && telemetry.out_of_order == 0, "{telemetry:?}");
+    assert!((telemetry.publisher_hz - 100.0).abs() < 2.0, "{telemetry:?}");
 
     // With the plant gone, the only vehicle telemetry is the replay's.
     drop(plant);

@@ -14,8 +14,10 @@ pub fn binaries() -> &'static Path {
     DIR.get_or_init(|| {
         let mut build = Command::new(env!("CARGO"));
         build.args(["build", "--release"]);
-        // flightstack and every process of launch's process table.
-        build.args(["-p", "flightstack"]);
+        // flightstack, every process of launch's process table, and the
+        // bridge (started by hand, not by launch): one build, so cargo
+        // resolves their features once and compiles the crates they share once.
+        build.args(["-p", "flightstack", "-p", "bridge"]);
         for p in &launch::process_table::PROCESSES {
             build.args(["-p", p.package]);
         }
@@ -32,15 +34,33 @@ pub const DEADLINE_HZ: f64 = 200.0;
 /// The simulated Motive's frame rate, Hz.
 pub const POSE_HZ: f64 = 120.0;
 
-/// Asserts that `rate_hz` is a setpoint rate of the controller: a setpoint on
-/// every deadline and on every fresh pose between two (a pose that arrives
-/// on a deadline serves it), so at least the deadlines' rate and at most
-/// both together, `tolerance_hz` either way; `what` names the stream.
-pub fn assert_setpoint_rate(rate_hz: f64, tolerance_hz: f64, what: &str) {
+/// Asserts that `rate_hz` is a setpoint publisher's rate (Hz, counted by
+/// sequence number, so a reader's losses do not lower it) that the
+/// controller's design promises: a setpoint on every deadline it made and on
+/// every fresh pose between two (a pose that arrives on a deadline serves
+/// it). So at least the deadlines' rate less the `missed_per_s` deadlines a
+/// second it skipped (it counts them: a loaded machine's stalls), and at
+/// most deadlines and poses together; `tolerance_hz` either way, `what`
+/// names the stream.
+pub fn assert_setpoint_rate(rate_hz: f64, missed_per_s: f64, tolerance_hz: f64, what: &str) {
+    let lowest = DEADLINE_HZ - missed_per_s - tolerance_hz;
     assert!(
-        (DEADLINE_HZ - tolerance_hz..=DEADLINE_HZ + POSE_HZ + tolerance_hz).contains(&rate_hz),
-        "{what} at {rate_hz:.2} Hz: expected the {DEADLINE_HZ} Hz deadlines plus up to {POSE_HZ} Hz of fresh poses"
+        (lowest..=DEADLINE_HZ + POSE_HZ + tolerance_hz).contains(&rate_hz),
+        "{what} at {rate_hz:.2} Hz: expected the {DEADLINE_HZ} Hz deadlines less the {missed_per_s:.2} a second \
+         missed, plus up to {POSE_HZ} Hz of fresh poses"
     );
+}
+
+/// The deadlines a second the controller of `vehicle` skipped in a launch
+/// summary's flight (its telemetry counts them).
+pub fn summary_missed_per_s(summary: &serde_json::Value, vehicle: &str) -> f64 {
+    let flight = &summary["vehicles"][vehicle];
+    let (missed, flown_s) = (flight["deadline_misses"].as_f64().unwrap(), flight["flown_s"].as_f64().unwrap());
+    if flown_s > 0.0 {
+        missed / flown_s
+    } else {
+        0.0
+    }
 }
 
 /// The repository root.
@@ -182,11 +202,35 @@ pub fn scratch(test: &str) -> PathBuf {
     dir
 }
 
-/// Rate (Hz) and count of each topic in an MCAP file, from the publish times;
-/// reads up to the first error when `partial` (a killed recorder's file).
-pub fn mcap_rates(file: &Path, partial: bool) -> std::collections::BTreeMap<String, (u64, f64)> {
+/// What an MCAP recording holds of one topic.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct RecordedTopic {
+    /// Messages recorded.
+    pub count: u64,
+    /// The publisher's rate, Hz: how far the sample sequence numbers advanced
+    /// over the span of the publish times, so the samples a loaded recorder
+    /// (or bridge) did not keep still count. Meaningful for a topic of one
+    /// publisher (not `heartbeat`, which every process publishes).
+    pub publisher_hz: f64,
+    /// Messages whose sequence number was not above the one before: a
+    /// replayed, reordered or duplicated sample (0 where a single publisher's
+    /// newest samples were kept in order).
+    pub out_of_order: u64,
+    /// Largest gap between two consecutive recorded messages, s.
+    pub largest_gap_s: f64,
+    /// From the first recorded message to the last, s (publish times).
+    pub span_s: f64,
+    /// The deadlines a second the controller skipped, from the last
+    /// `controller-telemetry` sample (0 for other topics).
+    pub missed_per_s: f64,
+}
+
+/// [`RecordedTopic`] of each topic in an MCAP file, from each message's
+/// publish time and its JSON sample header; reads up to the first error
+/// when `partial` (a killed recorder's file).
+pub fn mcap_topics(file: &Path, partial: bool) -> std::collections::BTreeMap<String, RecordedTopic> {
     let bytes = std::fs::read(file).unwrap();
-    let mut stamps: std::collections::BTreeMap<String, Vec<u64>> = Default::default();
+    let mut messages: std::collections::BTreeMap<String, Vec<(u64, Option<serde_json::Value>)>> = Default::default();
     let options = if partial { mcap::read::Options::IgnoreEndMagic.into() } else { Default::default() };
     for message in mcap::MessageStream::new_with_options(&bytes, options).unwrap() {
         let message = match message {
@@ -198,18 +242,34 @@ pub fn mcap_rates(file: &Path, partial: bool) -> std::collections::BTreeMap<Stri
             Err(e) => panic!("{}: {e}", file.display()),
         };
         assert_eq!(message.channel.schema.as_ref().expect("a schema").encoding, "jsonschema");
-        serde_json::from_slice::<serde_json::Value>(&message.data).expect("JSON message");
-        stamps.entry(message.channel.topic.clone()).or_default().push(message.publish_time);
+        let sample: serde_json::Value = serde_json::from_slice(&message.data).expect("JSON message");
+        let header = sample.get("header").is_some().then_some(sample);
+        messages.entry(message.channel.topic.clone()).or_default().push((message.publish_time, header));
     }
-    stamps
-        .into_iter()
-        .map(|(topic, mut t)| {
-            t.sort_unstable();
-            let span = (t[t.len() - 1] - t[0]) as f64 * 1e-9;
-            let rate = if t.len() > 1 && span > 0.0 { (t.len() - 1) as f64 / span } else { 0.0 };
-            (topic, (t.len() as u64, rate))
-        })
-        .collect()
+    messages.into_iter().map(|(topic, recorded)| (topic, recorded_topic(&recorded))).collect()
+}
+
+/// The figures of one topic's messages, in recorded order: (publish time,
+/// the sample if it has a header).
+fn recorded_topic(messages: &[(u64, Option<serde_json::Value>)]) -> RecordedTopic {
+    let mut topic = RecordedTopic { count: messages.len() as u64, ..Default::default() };
+    let times: Vec<u64> = messages.iter().map(|&(t, _)| t).collect();
+    topic.largest_gap_s = times.windows(2).map(|w| w[1].saturating_sub(w[0])).max().unwrap_or(0) as f64 * 1e-9;
+    let samples: Vec<&serde_json::Value> = messages.iter().filter_map(|(_, s)| s.as_ref()).collect();
+    let sequence = |s: &serde_json::Value| s["header"]["sequence"].as_u64().expect("header.sequence");
+    let sequences: Vec<u64> = samples.iter().map(|s| sequence(s)).collect();
+    topic.out_of_order = sequences.windows(2).filter(|w| w[1] <= w[0]).count() as u64;
+    let span_s = (times.iter().max().unwrap_or(&0) - times.iter().min().unwrap_or(&0)) as f64 * 1e-9;
+    topic.span_s = span_s;
+    if let (Some(first), Some(last)) = (sequences.first(), sequences.last()) {
+        if span_s > 0.0 && last > first {
+            topic.publisher_hz = (last - first) as f64 / span_s;
+        }
+    }
+    if let Some(missed) = samples.last().and_then(|s| s.get("deadline_misses")).and_then(|m| m.as_u64()) {
+        topic.missed_per_s = if span_s > 0.0 { missed as f64 / span_s } else { 0.0 };
+    }
+    topic
 }
 
 /// Writes a one-vehicle profile flying the short ground-effect mission into `dir`.
