@@ -10,6 +10,7 @@ pub mod checks;
 pub mod commander_watchdog;
 pub mod contact;
 pub mod effects;
+pub mod firmware_setpoint;
 pub mod fleet;
 pub mod forces;
 pub mod linearize;

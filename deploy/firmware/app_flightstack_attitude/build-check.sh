@@ -8,8 +8,10 @@
 #   3. the C glue compiles with the host gcc against test/stubs/ (-fsyntax-only
 #      of the header and of the controller, with the firmware's warnings as
 #      errors);
-#   4. the C glue's conventions test (test/test_conventions.c) passes on the
-#      host;
+#   4. the C glue's conventions test (test/test_conventions.c, fakes of the
+#      Rust side) and its dispatch test (test/test_dispatch.c, linked with
+#      the real Rust library built for the host: which law flies which
+#      setpoint) pass on the host;
 #   5. with arm-none-eabi-gcc present: the glue compiles with the firmware's
 #      Cortex-M4F flags and links with the Rust library the way Kbuild does
 #      (partial link, --whole-archive), then into an ELF against newlib-nano.
@@ -51,9 +53,12 @@ run() {
 # Host and cross compiler flags: the firmware compiles C with -Wall
 # -Wmissing-braces -Wdouble-promotion -std=gnu11 and, in release builds,
 # -Werror (Makefile, tools/kbuild/Makefile.kbuild). CONFIG_CONTROLLER_OOT comes
-# from app-config through autoconf.h in the real build.
-WARN_FLAGS=(-std=gnu11 -Wall -Wextra -Wmissing-braces -Wdouble-promotion -Werror)
-STUB_FLAGS=(-DCONFIG_CONTROLLER_OOT=1 -I"$APP_DIR/test/stubs" -I"$APP_DIR/src")
+# from app-config through autoconf.h, here test/stubs/autoconf.h; with
+# -Wmissing-declarations a glue that includes controller.h before the config
+# (its hooks then undeclared) fails here as it would fail silently there.
+WARN_FLAGS=(-std=gnu11 -Wall -Wextra -Wmissing-braces -Wdouble-promotion -Wmissing-declarations -Werror)
+STUB_FLAGS=(-I"$APP_DIR/test/stubs" -I"$APP_DIR/src")
+HOST_STATICLIB="$CARGO_TARGET_DIR_APP/release/libattitude_lqr_mcu.a"
 
 echo "== flightstack Crazyflie app: build check (no firmware tree needed)"
 echo "   app:       $APP_DIR"
@@ -104,12 +109,14 @@ if [ -f "$STATICLIB" ]; then
   if [ -z "$nm_used" ]; then
     skip "symbol check of the static library: no working nm (arm-none-eabi-nm, llvm-nm or nm)"
   else
-    defs=$(awk '$2 == "T" && $3 == "flightstack_attitude_step"' "$SCRATCH/staticlib.nm" | wc -l)
-    if [ "$defs" -eq 1 ]; then
-      ok "the static library exports flightstack_attitude_step (T, once; $nm_used)"
-    else
-      fail "flightstack_attitude_step is defined $defs times as a global text symbol in the static library ($nm_used)"
-    fi
+    for symbol in flightstack_attitude_step flightstack_setpoint_law; do
+      defs=$(awk -v s="$symbol" '$2 == "T" && $3 == s' "$SCRATCH/staticlib.nm" | wc -l)
+      if [ "$defs" -eq 1 ]; then
+        ok "the static library exports $symbol (T, once; $nm_used)"
+      else
+        fail "$symbol is defined $defs times as a global text symbol in the static library ($nm_used)"
+      fi
+    done
   fi
 fi
 
@@ -135,6 +142,21 @@ if command -v gcc >/dev/null 2>&1; then
     fi
   else
     fail "test/test_conventions.c does not build"
+  fi
+  if ! command -v cargo >/dev/null 2>&1; then
+    fail "dispatch test: cargo not found to build the Rust library for the host"
+  elif run cargo-host-staticlib cargo build --release --manifest-path "$MCU_CRATE/Cargo.toml" \
+      --target-dir "$CARGO_TARGET_DIR_APP" \
+    && run dispatch-build gcc "${WARN_FLAGS[@]}" "${STUB_FLAGS[@]}" -o "$SCRATCH/test_dispatch" \
+      "$APP_DIR/src/flightstack_controller.c" "$APP_DIR/test/test_dispatch.c" "$HOST_STATICLIB" -lm -lpthread -ldl; then
+    if "$SCRATCH/test_dispatch" >"$SCRATCH/test_dispatch.log" 2>&1; then
+      ok "dispatch test: $(tail -n 1 "$SCRATCH/test_dispatch.log") (test/test_dispatch.c, the real Rust decision and law)"
+    else
+      sed 's/^/  | /' "$SCRATCH/test_dispatch.log"
+      fail "dispatch test failed (test/test_dispatch.c)"
+    fi
+  else
+    fail "test/test_dispatch.c or the host build of attitude-lqr-mcu does not build"
   fi
 else
   skip "host C checks: gcc not found"

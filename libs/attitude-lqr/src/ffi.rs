@@ -4,6 +4,7 @@
 //! The C glue converts the firmware's `state_t` (degrees, legacy pitch sign)
 //! and `setpoint_t` into the bus convention before calling in.
 
+use crate::dispatch::{setpoint_law, AxisMode, SetpointLaw, SetpointModes};
 use crate::{AttitudeCommand, AttitudeController, AttitudeState};
 
 /// The measured attitude as C passes it: body rates rad/s (FLU) and ZYX Euler
@@ -53,9 +54,35 @@ pub unsafe extern "C" fn flightstack_attitude_step(
     unsafe { core::ptr::copy_nonoverlapping(pwm.as_ptr(), pwm_out, 4) };
 }
 
+/// Which law flies a firmware setpoint of these modes (each the value of
+/// the firmware's `stab_mode_t`: 0 disable, 1 absolute, 2 velocity): 0, the
+/// flightstack attitude law; 1, the firmware's PID
+/// ([`crate::dispatch::setpoint_law`]). A value the firmware does not
+/// define goes to the PID.
+#[no_mangle]
+pub extern "C" fn flightstack_setpoint_law(x: i32, y: i32, z: i32, roll: i32, pitch: i32, yaw: i32, quat: i32) -> u8 {
+    let mode = AxisMode::from_firmware;
+    let modes = match (mode(x), mode(y), mode(z), mode(roll), mode(pitch), mode(yaw), mode(quat)) {
+        (Some(x), Some(y), Some(z), Some(roll), Some(pitch), Some(yaw), Some(quat)) => {
+            SetpointModes { x, y, z, roll, pitch, yaw, quat }
+        }
+        _ => return SetpointLaw::FirmwarePid as u8,
+    };
+    setpoint_law(&modes) as u8
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_c_decision_is_the_rust_one() {
+        // (x, y, z, roll, pitch, yaw, quat) as the firmware's stab_mode_t values.
+        assert_eq!(flightstack_setpoint_law(0, 0, 0, 1, 1, 2, 0), SetpointLaw::Attitude as u8, "legacy RPYT");
+        assert_eq!(flightstack_setpoint_law(1, 1, 1, 0, 0, 1, 0), SetpointLaw::FirmwarePid as u8, "high-level land");
+        assert_eq!(flightstack_setpoint_law(0, 0, 0, 0, 0, 0, 0), SetpointLaw::FirmwarePid as u8, "null setpoint");
+        assert_eq!(flightstack_setpoint_law(0, 0, 0, 1, 1, 7, 0), SetpointLaw::FirmwarePid as u8, "undefined mode");
+    }
 
     #[test]
     fn c_entry_point_matches_the_rust_law() {

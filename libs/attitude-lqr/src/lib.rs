@@ -14,6 +14,7 @@
 //! own frames (body FRD, NED); [`frames`] converts once, at this edge.
 #![no_std]
 
+pub mod dispatch;
 pub mod ffi;
 pub mod frames;
 pub mod gains;

@@ -47,6 +47,7 @@ use ipc_types::{monotonic_now_ns, SampleHeader, SimTruth};
 use sim_io::motive::MotiveStream;
 use sim_io::truth::truth;
 use sim_plant::commander_watchdog::{CommanderWatchdog, MOTORS_OFF};
+use sim_plant::firmware_setpoint::FirmwareSetpoint;
 use sim_plant::lockstep::{steps_per_sample, Simulation, Start};
 use sim_plant::onboard_land::OnboardLand;
 use sim_plant::plant_file::PlantConfig;
@@ -509,19 +510,15 @@ impl State {
     /// no watchdog); else the newest setpoint through the thrust lock and
     /// the commander watchdog.
     fn commanded(&mut self, now: Instant) -> AttitudeCommand {
-        if self.emergency {
-            return MOTORS_OFF;
-        }
-        if self.lander.engaged() {
-            return self.lander.command(self.sim.time_s());
-        }
-        let Some(last) = self.last_setpoint else { return MOTORS_OFF };
-        let watched = self.watchdog.apply(self.command, (now - last).as_nanos() as u64);
-        if self.emergency || self.thrust_locked {
-            MOTORS_OFF
-        } else {
-            watched
-        }
+        let held = match self.last_setpoint {
+            _ if self.emergency => FirmwareSetpoint::NULL,
+            _ if self.lander.engaged() => FirmwareSetpoint::HIGH_LEVEL,
+            None => FirmwareSetpoint::NULL,
+            Some(_) if self.thrust_locked => FirmwareSetpoint::attitude(MOTORS_OFF),
+            Some(last) => FirmwareSetpoint::attitude(self.watchdog.apply(self.command, (now - last).as_nanos() as u64)),
+        };
+        // The app's shared decision picks the law that flies it.
+        held.flown(&mut self.lander, self.sim.time_s())
     }
 
     /// Every log variable's bytes now, in TOC order, in the firmware's units.

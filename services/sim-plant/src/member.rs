@@ -13,6 +13,7 @@ use ipc_types::{
 };
 use serde::Deserialize;
 use sim_plant::commander_watchdog::CommanderWatchdog;
+use sim_plant::firmware_setpoint::FirmwareSetpoint;
 use sim_plant::lockstep::Simulation;
 use sim_plant::onboard_land::{OnboardLand, ENGAGE_AFTER_NS};
 use sim_plant::plant_file::PlantConfig;
@@ -120,12 +121,14 @@ impl Member {
             self.lander.engage(sim.time_s());
             tracing::warn!(vehicle = %self.name, age_ms = age_ns / 1_000_000, "setpoints stopped in flight: landing onboard");
         }
-        let flown = if self.lander.engaged() {
-            self.lander.command(sim.time_s())
+        // The onboard land is the high-level commander's; the app's shared
+        // decision picks the law for it and for the ground station's setpoint.
+        let held = if self.lander.engaged() {
+            FirmwareSetpoint::HIGH_LEVEL
         } else {
-            self.watchdog.apply(self.command, age_ns)
+            FirmwareSetpoint::attitude(self.watchdog.apply(self.command, age_ns))
         };
-        sim.set_command(flown);
+        sim.set_command(held.flown(&mut self.lander, sim.time_s()));
         Ok(())
     }
 

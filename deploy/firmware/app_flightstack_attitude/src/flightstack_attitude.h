@@ -44,6 +44,24 @@ void flightstack_attitude_step(const FsAttitudeState *state,
                                const FsAttitudeCommand *command,
                                uint16_t pwm_out[4]);
 
+/** flightstack_setpoint_law: the flightstack attitude law flies the setpoint. */
+#define FS_LAW_ATTITUDE 0
+/** flightstack_setpoint_law: the firmware's PID controller flies the setpoint. */
+#define FS_LAW_FIRMWARE_PID 1
+
+/**
+ * Which law flies a setpoint of these modes, each the firmware's stab_mode_t
+ * value (0 modeDisable, 1 modeAbs, 2 modeVelocity) of setpoint_t.mode:
+ * FS_LAW_ATTITUDE for an attitude and a thrust (roll and pitch absolute, yaw
+ * absolute, a rate or held, nothing of the position or the quaternion: the
+ * radio's legacy RPYT setpoint), FS_LAW_FIRMWARE_PID for everything else (the
+ * high-level commander's take-off and land, position and velocity modes, the
+ * null setpoint). The one decision the app and both flightstack simulators
+ * make (attitude-lqr's dispatch module).
+ */
+uint8_t flightstack_setpoint_law(int32_t x, int32_t y, int32_t z, int32_t roll, int32_t pitch, int32_t yaw,
+                                 int32_t quat);
+
 #ifdef __cplusplus
 }
 #endif

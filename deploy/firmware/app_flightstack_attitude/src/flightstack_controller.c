@@ -1,16 +1,28 @@
 /*
  * flightstack_controller.c - Crazyflie out-of-tree controller running the
  * flightstack attitude law (LQR + feedforward, thesis chapter 4.1, written in
- * Rust: deploy/firmware/attitude-lqr) at 500 Hz.
+ * Rust: libs/attitude-lqr) at 500 Hz, and the firmware's own PID for every
+ * other setpoint.
  *
- * Input: the firmware's attitude setpoint (roll, pitch, yaw or yaw rate,
- * thrust), as sent by the flightstack radio process with legacy RPYT packets.
- * Output: four motor commands through controlModeForce.
+ * Which law flies a setpoint is the shared decision flightstack_setpoint_law
+ * (attitude-lqr's dispatch module, which sim-plant's simulated firmware and
+ * sim-crazyflie call too):
  *
- * Position, velocity and quaternion setpoint modes are not flown by this
- * controller: only the attitude fields and the thrust are read (the firmware's
- * position-mode decoders set the thrust to 0, so such setpoints stop the motors).
+ * - an attitude setpoint (the radio's legacy RPYT packet: roll and pitch
+ *   absolute, a yaw rate, nothing of the position): the flightstack law,
+ *   output through controlModeForce; thrust 0 is motors off;
+ * - everything else (the high-level commander's take-off and land, which are
+ *   position mode with thrust 0, the generic commander's position and
+ *   velocity modes, the null setpoint): controllerPid, the firmware's PID,
+ *   flying position and velocity on the onboard estimator (fed by the
+ *   external poses the radio keeps sending) and stopping the motors on the
+ *   null setpoint. So the onboard land the radio sends when the ground
+ *   station's setpoints stop lands the vehicle.
  */
+
+/* autoconf.h first: controller.h declares the out-of-tree hooks only under
+ * CONFIG_CONTROLLER_OOT and does not include the config itself. */
+#include "autoconf.h"
 
 #include <math.h>
 #include <stdbool.h>
@@ -18,6 +30,7 @@
 
 #include "app.h"
 #include "controller.h"
+#include "controller_pid.h"
 #include "log.h"
 #include "stabilizer_types.h"
 
@@ -48,6 +61,10 @@ static float yawCommandRad;
 static bool yawCommandValid;
 /* The law's last output, M1..M4, PWM counts before battery compensation. */
 static uint16_t motorPwm[4];
+/* The law that flew the last tick (FS_LAW_ATTITUDE or FS_LAW_FIRMWARE_PID). */
+static uint8_t activeLaw;
+/* Every mode disabled, thrust 0: what resets the PID when it takes over. */
+static const setpoint_t nullSetpoint;
 
 /* Wraps a finite angle into (-pi, pi]; a non-finite one is returned as is. */
 static float wrapPi(float angle)
@@ -68,7 +85,8 @@ static float wrapPi(float angle)
  * The one place where the firmware's conventions become the flightstack bus
  * convention (body FLU, world ENU, ZYX Euler angles in radians, positive pitch
  * nose down, positive yaw counter-clockwise seen from above). Checked against
- * the crazyflie-firmware sources of release 2026.04:
+ * the crazyflie-firmware sources of release 2026.04, and again at 2026.08
+ * (commit 2a18fc29):
  *
  * - state->attitude is in degrees, "legacy CF2 body coordinate system, where
  *   pitch is inverted" (stabilizer_types.h): roll and yaw are the standard
@@ -136,6 +154,11 @@ static void firmwareToBusConvention(const setpoint_t *setpoint,
 
 void controllerOutOfTreeInit(void)
 {
+  /* The firmware initialises only the selected controller: the out-of-tree
+   * one. The PID it delegates to needs its own init (as the firmware's
+   * app_out_of_tree_controller example does). */
+  controllerPidInit();
+  activeLaw = FS_LAW_ATTITUDE;
   yawCommandValid = false;
   yawCommandRad = 0.0f;
   for (int i = 0; i < 4; i++) {
@@ -168,19 +191,45 @@ bool controllerOutOfTreeTest(void)
   if (!pass) {
     DEBUG_PRINT("attitude law self test failed\n");
   }
-  return pass;
+  pass &= flightstack_setpoint_law(modeDisable, modeDisable, modeDisable, modeAbs, modeAbs, modeVelocity, modeDisable) ==
+          FS_LAW_ATTITUDE;
+  pass &= flightstack_setpoint_law(modeAbs, modeAbs, modeAbs, modeDisable, modeDisable, modeAbs, modeDisable) ==
+          FS_LAW_FIRMWARE_PID;
+  return pass && controllerPidTest();
 }
 
 void controllerOutOfTree(control_t *control, const setpoint_t *setpoint,
                          const sensorData_t *sensors, const state_t *state,
                          const stabilizerStep_t stabilizerStep)
 {
+  /* setpoint->mode's fields, not its type: setpoint_mode_t is named only since release 2026.08. */
+  if (flightstack_setpoint_law(setpoint->mode.x, setpoint->mode.y, setpoint->mode.z, setpoint->mode.roll,
+                               setpoint->mode.pitch, setpoint->mode.yaw, setpoint->mode.quat) == FS_LAW_FIRMWARE_PID) {
+    if (activeLaw != FS_LAW_FIRMWARE_PID) {
+      /* Hand over on a tick where every loop of the PID runs (its position
+       * loop at 100 Hz, attitude and rates at 500 Hz): on the others it
+       * writes only the thrust, leaving this law's forces in the control
+       * union. Until then the stabilizer applies the last output again.
+       * The null setpoint first: the PID resets every loop on a thrust of 0,
+       * so nothing it learned before this law flew is used. */
+      if (!RATE_DO_EXECUTE(POSITION_RATE, stabilizerStep)) {
+        return;
+      }
+      controllerPid(control, &nullSetpoint, sensors, state, stabilizerStep);
+      activeLaw = FS_LAW_FIRMWARE_PID;
+    }
+    /* Every tick, as the stabilizer calls a built-in controller. */
+    controllerPid(control, setpoint, sensors, state, stabilizerStep);
+    return;
+  }
+
   /* Called at 1 kHz (RATE_MAIN_LOOP); the law runs at 500 Hz. On the other
    * ticks *control is left as it is: the stabilizer keeps its control_t
    * between calls, so the previous output is applied again. */
   if (!RATE_DO_EXECUTE(ATTITUDE_RATE, stabilizerStep)) {
     return;
   }
+  activeLaw = FS_LAW_ATTITUDE;
 
   FsAttitudeState busState;
   FsAttitudeCommand busCommand;

@@ -1,17 +1,24 @@
 /*
  * Host test of the C glue (src/flightstack_controller.c) against the stub
  * firmware headers in test/stubs/: unit and sign conversions, the 500 Hz gate,
- * the yaw command held by the app, zero thrust and the motor output mapping.
+ * the yaw command held by the app, zero thrust and the motor output mapping
+ * of the attitude law's branch.
  *
- * The Rust law is replaced by a recording fake of flightstack_attitude_step,
- * so this tests the glue only; the law has its own tests in attitude-lqr.
- * Run by build-check.sh; prints "N passed, N failed".
+ * The Rust side is replaced by recording fakes (flightstack_attitude_step,
+ * and a flightstack_setpoint_law that always picks the attitude law), so this
+ * tests the glue's conversions only; which law flies which setpoint is
+ * test_dispatch.c's, against the real Rust library. Run by build-check.sh;
+ * prints "N passed, N failed".
  */
+/* The config first, as the firmware build has it: controller.h declares the hooks under it. */
+#include "autoconf.h"
+
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
 
 #include "controller.h"
+#include "controller_pid.h"
 #include "flightstack_attitude.h"
 
 /* ---- the fake law ------------------------------------------------------ */
@@ -38,6 +45,25 @@ void flightstack_attitude_step(const FsAttitudeState *state, const FsAttitudeCom
       pwm_out[i] = (uint16_t)command->thrust_pwm;
     }
   }
+}
+
+/* The attitude law's branch only: the decision is test_dispatch.c's. */
+uint8_t flightstack_setpoint_law(int32_t x, int32_t y, int32_t z, int32_t roll, int32_t pitch, int32_t yaw,
+                                 int32_t quat)
+{
+  (void)x, (void)y, (void)z, (void)roll, (void)pitch, (void)yaw, (void)quat;
+  return FS_LAW_ATTITUDE;
+}
+
+/* The firmware's PID, never asked here. */
+static int pidCalls;
+void controllerPidInit(void) {}
+bool controllerPidTest(void) { return true; }
+void controllerPid(control_t *control, const setpoint_t *setpoint, const sensorData_t *sensors, const state_t *state,
+                   const stabilizerStep_t stabilizerStep)
+{
+  (void)control, (void)setpoint, (void)sensors, (void)state, (void)stabilizerStep;
+  pidCalls++;
 }
 
 /* ---- a tiny test harness ----------------------------------------------- */
@@ -98,12 +124,6 @@ static void step(stabilizerStep_t tick)
 }
 
 /* ---- tests -------------------------------------------------------------- */
-
-static void test_self_test_passes_with_a_law_that_passes_hover_through(void)
-{
-  reset();
-  check(controllerOutOfTreeTest(), "controllerOutOfTreeTest accepts a hover pass-through law");
-}
 
 static void test_state_and_setpoint_become_the_bus_convention(void)
 {
@@ -240,29 +260,15 @@ static void test_yaw_command_wraps_and_follows_heading_on_the_ground(void)
   check(near(fakeLastCommand.euler[2], rad(100.0f), 1e-5f), "with no thrust the yaw command follows the heading");
 }
 
-static void test_rate_mode_roll_and_pitch_are_flown_level(void)
-{
-  reset();
-  setpoint.mode.roll = modeVelocity;
-  setpoint.mode.pitch = modeVelocity;
-  setpoint.attitude.roll = 10.0f;
-  setpoint.attitude.pitch = 10.0f;
-  setpoint.attitudeRate.roll = 100.0f;
-  setpoint.thrust = 30000.0f;
-  step(2);
-  check(fakeLastCommand.euler[0] == 0.0f && fakeLastCommand.euler[1] == 0.0f, "rate-mode roll/pitch command level");
-}
-
 int main(void)
 {
-  test_self_test_passes_with_a_law_that_passes_hover_through();
   test_state_and_setpoint_become_the_bus_convention();
   test_odd_ticks_keep_the_previous_output();
   test_outputs_are_normalized_forces_for_m1_to_m4();
   test_zero_thrust_stops_the_motors();
   test_yaw_rate_is_integrated_from_the_measured_heading();
   test_yaw_command_wraps_and_follows_heading_on_the_ground();
-  test_rate_mode_roll_and_pitch_are_flown_level();
+  check(pidCalls == 0, "the attitude branch never calls the PID");
   printf("%d passed, %d failed\n", passed, failed);
   return failed == 0 ? 0 : 1;
 }

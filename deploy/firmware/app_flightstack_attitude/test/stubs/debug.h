@@ -8,6 +8,9 @@
 
 #include <stdio.h>
 
+/* The real debug.h brings in the config (config.h, then autoconf.h). */
+#include "autoconf.h"
+
 #ifndef DEBUG_MODULE
 #define DEBUG_MODULE "NULL"
 #endif

@@ -2,8 +2,9 @@
  * Host stub of crazyflie-firmware's src/modules/interface/stabilizer_types.h
  * (with Axis3f from src/hal/interface/imu_types.h), reduced to the types the
  * app uses. Field names, types and order follow the firmware (checked against
- * release 2026.04); only what flightstack_controller.c and its test touch is
- * kept. Used by build-check.sh, never by the firmware build.
+ * release 2026.04, and against 2026.08 at commit 2a18fc29: setpoint_t with its
+ * jerk, 152 bytes, and the named setpoint_mode_t); only what
+ * flightstack_controller.c and its tests touch is kept. Used by build-check.sh, never by the firmware build.
  */
 #ifndef __STABILIZER_TYPES_H__
 #define __STABILIZER_TYPES_H__
@@ -40,6 +41,7 @@ struct vec3_s {
 typedef struct vec3_s point_t;
 typedef struct vec3_s velocity_t;
 typedef struct vec3_s acc_t;
+typedef struct vec3_s jerk_t;
 
 typedef struct quaternion_s {
   union {
@@ -118,6 +120,16 @@ typedef enum mode_e {
   modeVelocity
 } stab_mode_t;
 
+typedef struct {
+  stab_mode_t x;
+  stab_mode_t y;
+  stab_mode_t z;
+  stab_mode_t roll;
+  stab_mode_t pitch;
+  stab_mode_t yaw;
+  stab_mode_t quat;
+} setpoint_mode_t;
+
 typedef struct setpoint_s {
   uint32_t timestamp;
   attitude_t attitude;     /* deg */
@@ -127,16 +139,9 @@ typedef struct setpoint_s {
   point_t position;        /* m */
   velocity_t velocity;     /* m/s */
   acc_t acceleration;      /* m/s^2 */
+  jerk_t jerk;             /* m/s^3 */
   bool velocity_body;
-  struct {
-    stab_mode_t x;
-    stab_mode_t y;
-    stab_mode_t z;
-    stab_mode_t roll;
-    stab_mode_t pitch;
-    stab_mode_t yaw;
-    stab_mode_t quat;
-  } mode;
+  setpoint_mode_t mode;
 } setpoint_t;
 
 #define RATE_1000_HZ 1000
