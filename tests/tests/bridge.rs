@@ -127,7 +127,10 @@ fn a_mission_flown_from_another_bus_over_zenoh_is_recorded_there() {
     }
 
     // The commands from B reached A's bus, in order, and took the vehicle off.
-    assert!(commands > 0 && commands_out_of_order == 0, "{commands} commands on A, {commands_out_of_order} out of order");
+    assert!(
+        commands > 0 && commands_out_of_order == 0,
+        "{commands} commands on A, {commands_out_of_order} out of order"
+    );
     assert!(phases.contains(&FlightPhase::TakingOff), "phases on bus A: {phases:?}");
     let topics = mcap_topics(&record, false);
     let poses = topics["/cf1/pose"];
@@ -140,7 +143,11 @@ fn a_mission_flown_from_another_bus_over_zenoh_is_recorded_there() {
     let on_b = pose_positions(&record);
     let both: Vec<u64> = on_b.keys().filter(|s| poses_on_a.contains_key(s)).copied().collect();
     let differ: Vec<u64> = both.iter().filter(|s| on_b[s] != poses_on_a[s]).copied().collect();
-    println!("{} poses seen on both buses under one sequence number; publisher rate on B {:.1} Hz", both.len(), poses.publisher_hz);
+    println!(
+        "{} poses seen on both buses under one sequence number; publisher rate on B {:.1} Hz",
+        both.len(),
+        poses.publisher_hz
+    );
     assert!(both.len() > 100 && differ.is_empty(), "{} poses on both buses, these differ: {differ:?}", both.len());
     for topic in ["/cf1/setpoint", "/cf1/controller-telemetry", "/cf1/vehicle-telemetry", "/cf1/failsafe"] {
         let recorded = topics.get(topic).copied().unwrap_or_default();

@@ -13,9 +13,7 @@ use std::process::{ExitStatus, Stdio};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use common::{
-    assert_setpoint_rate, mcap_topics, scratch, short_mission_profile, summary_missed_per_s, Bus, Running,
-};
+use common::{assert_setpoint_rate, mcap_topics, scratch, short_mission_profile, summary_missed_per_s, Bus, Running};
 
 /// The flights share two cores: one at a time.
 static ONE_FLIGHT_AT_A_TIME: Mutex<()> = Mutex::new(());
