@@ -50,6 +50,24 @@ run() {
   return 1
 }
 
+# Builds the glue with test/test_NAME.c (what it links with: the further
+# arguments) on the host and runs it; $2 says what stands in for the Rust side.
+host_test() {
+  local name="$1" with="$2"
+  shift 2
+  local binary="$SCRATCH/test_$name"
+  if run "$name-build" gcc "${WARN_FLAGS[@]}" "${STUB_FLAGS[@]}" -o "$binary" "$APP_DIR/src/flightstack_controller.c" "$@"; then
+    if "$binary" >"$binary.log" 2>&1; then
+      ok "$name test: $(tail -n 1 "$binary.log") (test/test_$name.c, $with)"
+    else
+      sed 's/^/  | /' "$binary.log"
+      fail "$name test failed (test/test_$name.c)"
+    fi
+  else
+    fail "test/test_$name.c does not build"
+  fi
+}
+
 # Host and cross compiler flags: the firmware compiles C with -Wall
 # -Wmissing-braces -Wdouble-promotion -std=gnu11 and, in release builds,
 # -Werror (Makefile, tools/kbuild/Makefile.kbuild). CONFIG_CONTROLLER_OOT comes
@@ -132,31 +150,14 @@ if command -v gcc >/dev/null 2>&1; then
   else
     fail "src/flightstack_controller.c does not compile against test/stubs"
   fi
-  if run test-build gcc "${WARN_FLAGS[@]}" "${STUB_FLAGS[@]}" -o "$SCRATCH/test_conventions" \
-      "$APP_DIR/src/flightstack_controller.c" "$APP_DIR/test/test_conventions.c" -lm; then
-    if "$SCRATCH/test_conventions" >"$SCRATCH/test_conventions.log" 2>&1; then
-      ok "conventions test: $(tail -n 1 "$SCRATCH/test_conventions.log") (test/test_conventions.c, fake law)"
-    else
-      sed 's/^/  | /' "$SCRATCH/test_conventions.log"
-      fail "conventions test failed (test/test_conventions.c)"
-    fi
-  else
-    fail "test/test_conventions.c does not build"
-  fi
+  host_test conventions "fake law" "$APP_DIR/test/test_conventions.c" -lm
   if ! command -v cargo >/dev/null 2>&1; then
     fail "dispatch test: cargo not found to build the Rust library for the host"
   elif run cargo-host-staticlib cargo build --release --manifest-path "$MCU_CRATE/Cargo.toml" \
-      --target-dir "$CARGO_TARGET_DIR_APP" \
-    && run dispatch-build gcc "${WARN_FLAGS[@]}" "${STUB_FLAGS[@]}" -o "$SCRATCH/test_dispatch" \
-      "$APP_DIR/src/flightstack_controller.c" "$APP_DIR/test/test_dispatch.c" "$HOST_STATICLIB" -lm -lpthread -ldl; then
-    if "$SCRATCH/test_dispatch" >"$SCRATCH/test_dispatch.log" 2>&1; then
-      ok "dispatch test: $(tail -n 1 "$SCRATCH/test_dispatch.log") (test/test_dispatch.c, the real Rust decision and law)"
-    else
-      sed 's/^/  | /' "$SCRATCH/test_dispatch.log"
-      fail "dispatch test failed (test/test_dispatch.c)"
-    fi
+      --target-dir "$CARGO_TARGET_DIR_APP"; then
+    host_test dispatch "the real Rust decision and law" "$APP_DIR/test/test_dispatch.c" "$HOST_STATICLIB" -lm -lpthread -ldl
   else
-    fail "test/test_dispatch.c or the host build of attitude-lqr-mcu does not build"
+    fail "the host build of attitude-lqr-mcu (for test/test_dispatch.c) failed"
   fi
 else
   skip "host C checks: gcc not found"

@@ -20,6 +20,7 @@
 #include "controller.h"
 #include "controller_pid.h"
 #include "flightstack_attitude.h"
+#include "harness.h"
 
 /* ---- the fake law ------------------------------------------------------ */
 
@@ -66,21 +67,6 @@ void controllerPid(control_t *control, const setpoint_t *setpoint, const sensorD
   pidCalls++;
 }
 
-/* ---- a tiny test harness ----------------------------------------------- */
-
-static int passed;
-static int failed;
-
-static void check(int ok, const char *what)
-{
-  if (ok) {
-    passed++;
-  } else {
-    failed++;
-    printf("FAIL: %s\n", what);
-  }
-}
-
 static int near(float a, float b, float tol)
 {
   return fabsf(a - b) <= tol;
@@ -93,17 +79,10 @@ static float rad(float deg)
 
 #define TOL 1e-5f
 
-static control_t control;
-static setpoint_t setpoint;
-static sensorData_t sensors;
-static state_t state;
 
 static void reset(void)
 {
-  memset(&control, 0, sizeof(control));
-  memset(&setpoint, 0, sizeof(setpoint));
-  memset(&sensors, 0, sizeof(sensors));
-  memset(&state, 0, sizeof(state));
+  clearFixtures();
   fakeCalls = 0;
   fakeUseFixedOutput = 0;
   controllerOutOfTreeInit();
@@ -116,11 +95,6 @@ static void attitudeSetpoint(float rollDeg, float legacyPitchDeg, float thrust)
   setpoint.attitude.roll = rollDeg;
   setpoint.attitude.pitch = legacyPitchDeg;
   setpoint.thrust = thrust;
-}
-
-static void step(stabilizerStep_t tick)
-{
-  controllerOutOfTree(&control, &setpoint, &sensors, &state, tick);
 }
 
 /* ---- tests -------------------------------------------------------------- */
@@ -269,6 +243,5 @@ int main(void)
   test_yaw_rate_is_integrated_from_the_measured_heading();
   test_yaw_command_wraps_and_follows_heading_on_the_ground();
   check(pidCalls == 0, "the attitude branch never calls the PID");
-  printf("%d passed, %d failed\n", passed, failed);
-  return failed == 0 ? 0 : 1;
+  return report();
 }

@@ -25,6 +25,7 @@
 #include "controller.h"
 #include "controller_pid.h"
 #include "flightstack_attitude.h"
+#include "harness.h"
 
 /* ---- the fake PID --------------------------------------------------------- */
 
@@ -54,32 +55,9 @@ void controllerPid(control_t *control, const setpoint_t *setpoint, const sensorD
   }
 }
 
-/* ---- a tiny test harness ----------------------------------------------- */
-
-static int passed;
-static int failed;
-
-static void check(int ok, const char *what)
-{
-  if (ok) {
-    passed++;
-  } else {
-    failed++;
-    printf("FAIL: %s\n", what);
-  }
-}
-
-static control_t control;
-static setpoint_t setpoint;
-static sensorData_t sensors;
-static state_t state;
-
 static void reset(void)
 {
-  memset(&control, 0, sizeof(control));
-  memset(&setpoint, 0, sizeof(setpoint));
-  memset(&sensors, 0, sizeof(sensors));
-  memset(&state, 0, sizeof(state));
+  clearFixtures();
   pidCalls = 0;
   controllerOutOfTreeInit();
 }
@@ -103,11 +81,6 @@ static void highLevelLandSetpoint(void)
   setpoint.mode.z = modeAbs;
   setpoint.mode.yaw = modeAbs;
   setpoint.position.z = 0.3f;
-}
-
-static void step(stabilizerStep_t tick)
-{
-  controllerOutOfTree(&control, &setpoint, &sensors, &state, tick);
 }
 
 static int allForces(float lo, float hi)
@@ -200,6 +173,5 @@ int main(void)
   test_thrust_zero_in_attitude_mode_is_motors_off();
   test_a_high_level_land_flies_the_firmware_pid();
   test_rate_mode_and_the_null_setpoint_go_to_the_pid();
-  printf("%d passed, %d failed\n", passed, failed);
-  return failed == 0 ? 0 : 1;
+  return report();
 }
