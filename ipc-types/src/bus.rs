@@ -5,6 +5,7 @@
 //! that waits for samples opens a listener beside its subscriber, one that
 //! polls opens none (and costs the publisher no notification).
 
+use iceoryx2::node::NodeView;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -214,6 +215,25 @@ pub fn list_streams(node: &Node<ipc::Service>) -> Result<Vec<String>, BusError> 
         CallbackProgression::Continue
     })
     .map_err(ipc_error("*", "list services"))?;
+    names.sort();
+    Ok(names)
+}
+
+/// The names of the nodes alive on `node`'s bus (its prefix), sorted, `node`
+/// itself among them: which processes are running there (each names its
+/// node after itself: `controller`, `sim-plant`, ...). Nodes of dead
+/// processes are left out.
+pub fn live_node_names(node: &Node<ipc::Service>) -> Result<Vec<String>, BusError> {
+    let mut names = Vec::new();
+    Node::<ipc::Service>::list(node.config(), |state| {
+        if let NodeState::Alive(view) = state {
+            if let Some(details) = view.details() {
+                names.push(details.name().as_str().to_owned());
+            }
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(ipc_error("*", "list nodes"))?;
     names.sort();
     Ok(names)
 }

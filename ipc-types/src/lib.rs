@@ -42,8 +42,8 @@ mod qos;
 mod stream;
 
 pub use bus::{
-    cleanup_dead_nodes, list_streams, node_with_prefix, open_listener, open_publisher, open_subscriber, BusListener,
-    BusNode, DeadNodeCleanup, StreamPublisher, StreamSubscriber, PREFIX_ENV,
+    cleanup_dead_nodes, list_streams, live_node_names, node_with_prefix, open_listener, open_publisher,
+    open_subscriber, BusListener, BusNode, DeadNodeCleanup, StreamPublisher, StreamSubscriber, PREFIX_ENV,
 };
 pub use error::{BusError, IpcSource, PayloadError};
 pub use header::{monotonic_now_ns, SampleHeader};

@@ -29,6 +29,15 @@ fn a_killed_recorder_leaves_a_readable_file_that_replays() {
     assert!(telemetry.span_s >= 1.5 && telemetry.out_of_order == 0, "{telemetry:?}");
     assert!((telemetry.publisher_hz - 100.0).abs() < 2.0, "{telemetry:?}");
 
+    // While the plant runs, a replay onto its bus is refused, naming it; by
+    // default a replay goes to a bus of its own, which the plant's never sees.
+    let onto_live = bus.command("flightstack").arg("replay").arg(&out).arg("--onto-bus").output().unwrap();
+    let said = String::from_utf8_lossy(&onto_live.stderr);
+    assert!(!onto_live.status.success() && said.contains("sim-plant"), "replay beside a flight process: {said}");
+    let own = bus.command("flightstack").arg("replay").arg(&out).args(["--speed", "8"]).output().unwrap();
+    let said = String::from_utf8_lossy(&own.stderr);
+    assert!(own.status.success() && said.contains("FLIGHTSTACK_IOX_PREFIX=replay_"), "replay on its own bus: {said}");
+
     // With the plant gone, the only vehicle telemetry is the replay's.
     drop(plant);
     let mut tail = Running::spawn(
@@ -37,7 +46,8 @@ fn a_killed_recorder_leaves_a_readable_file_that_replays() {
             .stdout(Stdio::piped()),
     );
     std::thread::sleep(Duration::from_millis(300));
-    let replay = bus.command("flightstack").arg("replay").arg(&out).args(["--speed", "4"]).output().unwrap();
+    let replay =
+        bus.command("flightstack").arg("replay").arg(&out).args(["--speed", "4", "--onto-bus"]).output().unwrap();
     assert!(replay.status.success(), "replay: {}", String::from_utf8_lossy(&replay.stderr));
     let lines = tail.stdout_within(Duration::from_secs(10)).expect("tail printed its 10 samples and ended");
     assert_eq!(lines.lines().count(), 10, "{lines}");

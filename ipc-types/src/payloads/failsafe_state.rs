@@ -58,6 +58,15 @@ u8_enum! {
         /// A neighbour came closer than the fleet's minimum separation: hold
         /// while it is below (then land once it is clear), else land.
         SeparationBreach = 13,
+        /// A position command asked for the ground (idle, or on the ground)
+        /// while the vehicle flew above the touchdown height: a second or
+        /// restarted waypointer, a land segment too short, a replayed or
+        /// bridged command. Land where the vehicle is; motors off only at
+        /// the touchdown the controller measures.
+        GroundCommandInFlight = 14,
+        /// The altitude law's output was not a finite number: the blind
+        /// descent, the law's output unused.
+        LawOutputNotFinite = 15,
     }
 }
 

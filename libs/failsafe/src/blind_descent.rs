@@ -21,7 +21,8 @@ pub struct BlindDescentParams {
     /// Thrust deficit while accelerating down, fraction of the hover estimate.
     pub accelerate_deficit: f64,
     /// Thrust deficit while coasting down, fraction of the hover estimate
-    /// (above 0: an estimate a little high still never climbs).
+    /// (above 0: an estimate high by less than it still sinks; one high by
+    /// more climbs while coasting, the profile being open loop).
     pub coast_deficit: f64,
     /// The ramp starts this long before the floor is expected, s.
     pub ramp_lead_s: f64,

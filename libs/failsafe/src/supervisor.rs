@@ -7,8 +7,8 @@
 //! | action | raised by | cleared by |
 //! |---|---|---|
 //! | hold | position command older than `command_hold_after_s`; a neighbour below closer than the separation | a fresh command: back to the mission; the neighbour clear: land |
-//! | land | command older than `command_land_after_s`, a critical heartbeat silent, link lost, battery low, soft fence, a neighbour beside or above closer than the separation, operator land | never (the vehicle stays down) |
-//! | blind descent | no usable pose for `pose_timeout_s` | usable poses for `pose_recovery_s`: land |
+//! | land | command older than `command_land_after_s`, a critical heartbeat silent, link lost, battery low, soft fence, a neighbour beside or above closer than the separation, operator land, a command for the ground (idle, on the ground) while flying above the touchdown height | never (the vehicle stays down) |
+//! | blind descent | no usable pose for `pose_timeout_s`; the law's output not finite | usable poses for `pose_recovery_s`: land (never after a law failure) |
 //! | motors off | hard fence, or the blind descent's planned duration ran out | never |
 //! | emergency stop | the operator | never |
 //!
@@ -62,6 +62,12 @@ pub struct Inputs {
     pub operator: Option<OperatorRequest>,
     /// Whether a neighbour is closer than the minimum separation, and where.
     pub separation: SeparationState,
+    /// Whether the newest position command asks for the ground (idle, or on
+    /// the ground) while the vehicle flies above the touchdown height: only
+    /// the controller's own measurement may stop the motors.
+    pub ground_command_in_flight: bool,
+    /// Whether the altitude law has put out a value that is not finite.
+    pub law_output_not_finite: bool,
 }
 
 /// The supervisor's decision after a tick.
@@ -160,8 +166,10 @@ impl Supervisor {
             (self.stop_requested, Action::EmergencyStop, Reason::OperatorEmergencyStop),
             (flying && inputs.fence == FenceState::HardBreach, Action::MotorsOff, Reason::HardFenceBreach),
             (flying && blind_ended, Action::MotorsOff, Reason::BlindDescentTimeout),
+            (flying && inputs.law_output_not_finite, Action::BlindDescent, Reason::LawOutputNotFinite),
             (flying && !pose_usable, Action::BlindDescent, Reason::PoseLost),
             (self.land_requested, Action::Land, Reason::OperatorLand),
+            (flying && inputs.ground_command_in_flight, Action::Land, Reason::GroundCommandInFlight),
             (flying && inputs.fence == FenceState::SoftBreach, Action::Land, Reason::SoftFenceBreach),
             (flying && inputs.separation == SeparationState::NeighbourNear, Action::Land, Reason::SeparationBreach),
             (
@@ -195,6 +203,8 @@ impl Supervisor {
                 .command_age_ns
                 .is_some_and(|a| a <= ns(self.limits.command_hold_after_s))
                 .then_some((Action::None, Reason::None)),
+            // A law that failed once is not flown again.
+            Action::BlindDescent if self.decision.reason == Reason::LawOutputNotFinite => None,
             Action::BlindDescent => self
                 .pose_usable_since_ns
                 .is_some_and(|since| inputs.now_ns.saturating_sub(since) >= ns(self.limits.pose_recovery_s))
@@ -248,6 +258,8 @@ mod tests {
             fence: FenceState::Inside,
             operator: None,
             separation: SeparationState::Clear,
+            ground_command_in_flight: false,
+            law_output_not_finite: false,
         }
     }
 
@@ -376,6 +388,7 @@ mod tests {
             (Inputs { heartbeat_age_ns: Some(501 * MS), ..healthy(1) }, Reason::HeartbeatLost),
             (Inputs { link_lost: true, ..healthy(1) }, Reason::LinkLost),
             (Inputs { operator: Some(OperatorRequest::LandNow), ..healthy(1) }, Reason::OperatorLand),
+            (Inputs { ground_command_in_flight: true, ..healthy(1) }, Reason::GroundCommandInFlight),
         ];
         for (inputs, reason) in cases {
             let mut s = Supervisor::new(limits());
@@ -440,5 +453,33 @@ mod tests {
         let mut s = Supervisor::new(limits());
         let grounded = |t: u64| Inputs { airborne: false, ..neighbour(0, 1000, SeparationState::NeighbourNear)(t) };
         assert!(script(&mut s, 0, 1000, grounded).iter().all(|&(_, a, _)| a == Action::None), "not on the ground");
+    }
+
+    #[test]
+    fn a_ground_command_in_flight_lands_and_the_landing_stays_when_the_commands_fly_again() {
+        let mut s = Supervisor::new(limits());
+        // A second waypointer's idle commands from 1000 ms to 1100 ms, then the mission's again.
+        let stray = |t: u64| Inputs { ground_command_in_flight: (1000..1100).contains(&t), ..healthy(t) };
+        let timeline = script(&mut s, 0, 2000, stray);
+        assert_eq!(first(&timeline, Action::Land), Some((1000, Reason::GroundCommandInFlight)));
+        assert!(first(&timeline, Action::MotorsOff).is_none(), "never motors off in the air");
+        assert_eq!(timeline.last().unwrap().1, Action::Land, "the landing stays");
+        let grounded = |t: u64| Inputs { airborne: false, ground_command_in_flight: true, ..healthy(t) };
+        let mut s = Supervisor::new(limits());
+        assert!(script(&mut s, 0, 100, grounded).iter().all(|&(_, a, _)| a == Action::None), "not on the ground");
+    }
+
+    #[test]
+    fn a_law_output_not_finite_starts_a_blind_descent_that_returning_poses_do_not_end() {
+        let mut s = Supervisor::new(limits());
+        let failed = |t: u64| Inputs { law_output_not_finite: t >= 1000, ..healthy(t) };
+        let timeline = script(&mut s, 0, 1500, failed);
+        assert_eq!(first(&timeline, Action::BlindDescent), Some((1000, Reason::LawOutputNotFinite)));
+        // Poses stay usable throughout: a pose-lost descent would land after 300 ms of them.
+        assert!(timeline[1000..].iter().all(|&(_, a, _)| a == Action::BlindDescent), "the law is not flown again");
+        let d = s.decision();
+        let planned = d.blind_descent.expect("a planned descent").duration_s();
+        let timeline = script(&mut s, 1500, 1000 + (planned * 1e3) as u64 + 10, failed);
+        assert_eq!(timeline.last().map(|&(_, a, r)| (a, r)), Some((Action::MotorsOff, Reason::BlindDescentTimeout)));
     }
 }

@@ -1,7 +1,7 @@
 //! `flightstack launch`: every process of a profile as its own OS process
 //! on the iceoryx2 bus, watched until Ctrl-C or the duration (their streams,
 //! their heartbeats, their exits: only the link process's end stops the
-//! flight early), then stopped and summarized.
+//! flight early), then landed ([`stop`]), stopped and summarized.
 
 mod criticality;
 pub mod defaults;
@@ -14,6 +14,7 @@ mod processes;
 pub mod profile;
 mod resources;
 pub mod separation;
+mod stop;
 pub mod summary;
 
 use std::collections::HashMap;
@@ -31,6 +32,7 @@ use process_table::spec;
 pub use process_table::{embedded_main, EMBEDDED_PROCESS_ENV};
 use processes::{Launched, ProcessBinaries, STOP_GRACE};
 use profile::Profile;
+use stop::{StopLanding, StopOutcome};
 use summary::{ProcessSummary, Summary};
 
 /// How often `launch` drains the streams it watches, Hz.
@@ -99,7 +101,24 @@ pub fn run(options: &LaunchOptions) -> anyhow::Result<Summary> {
     let mut ended_early: Vec<Option<f64>> = vec![None; launched.len()];
     let mut setpoints_announced = vec![false; monitors.len()];
     let mut stopped_by = None;
-    while !runtime::shutdown::requested() && options.duration_s.is_none_or(|d| started.elapsed().as_secs_f64() < d) {
+    let mut stopping: Option<StopLanding> = None;
+    let mut stop_outcome = None;
+    loop {
+        let stop_asked = runtime::shutdown::requested()
+            || runtime::shutdown::orphaned()
+            || options.duration_s.is_some_and(|d| started.elapsed().as_secs_f64() >= d);
+        if stop_asked && stopping.is_none() {
+            let now_ns = monotonic_now_ns();
+            for monitor in &mut monitors {
+                monitor.end_flight_at(now_ns);
+            }
+            stopping = Some(StopLanding::begin(&node, &monitors, &profile.vehicles)?);
+        }
+        if let Some(outcome) = stopping.as_mut().and_then(|landing| landing.outcome(&monitors)) {
+            report_stop(outcome, stopping.as_ref().is_some_and(StopLanding::any_flying));
+            stop_outcome = Some(outcome);
+            break;
+        }
         let tick = timer.wait();
         for (monitor, announced) in monitors.iter_mut().zip(&mut setpoints_announced) {
             monitor.poll()?;
@@ -168,6 +187,7 @@ pub fn run(options: &LaunchOptions) -> anyhow::Result<Summary> {
         recording: options.record.as_ref().map(|p| p.display().to_string()),
         processes,
         stopped_by,
+        stop: stop_outcome.map(|o| format!("{o:?}")),
     };
     if !options.quiet {
         summary::print(&summary);
@@ -209,6 +229,24 @@ fn check_exits(
         report_dead_nodes(node, "of the ended process");
     }
     stop
+}
+
+/// Says how the stop's landing ended (`flew`: whether a vehicle was in the air when it began).
+fn report_stop(outcome: StopOutcome, flew: bool) {
+    match outcome {
+        StopOutcome::Landed if flew => {
+            eprintln!("[launch] every vehicle is down, its motors off: stopping the processes")
+        }
+        StopOutcome::Landed => {}
+        StopOutcome::TimedOut => eprintln!(
+            "[launch] the landing did not end in time: stopping the processes; a vehicle still in the air is left \
+             to its link's fallback (the onboard land)"
+        ),
+        StopOutcome::Interrupted => eprintln!(
+            "[launch] stopping at once (second signal): a vehicle still in the air is left to its link's fallback \
+             (the onboard land)"
+        ),
+    }
 }
 
 /// Removes the dead nodes on `node`'s bus and says how many there were (`whose`: whose they were).

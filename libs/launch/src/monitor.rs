@@ -43,6 +43,10 @@ pub struct VehicleMonitor {
     pose: Option<Pose>,
     command: Option<PositionCommand>,
     thrust_pwm: f64,
+    /// From this bus time on (ns) the flight is being stopped: no more trace
+    /// samples or failsafe changes are booked (the stop's landing is no
+    /// part of the mission's scoring, nor a fault).
+    flight_ended_ns: Option<u64>,
 }
 
 impl VehicleMonitor {
@@ -66,7 +70,25 @@ impl VehicleMonitor {
             pose: None,
             command: None,
             thrust_pwm: 0.0,
+            flight_ended_ns: None,
         })
+    }
+
+    /// The newest tracked pose's height above the ground, m.
+    pub fn height_m(&self) -> Option<f64> {
+        self.pose.map(|p| p.position_m[2] - self.ground_z_m)
+    }
+
+    /// Whether the newest attitude setpoint has thrust (the controller flies the vehicle).
+    pub fn motors_on(&self) -> bool {
+        self.thrust_pwm > 0.0
+    }
+
+    /// Ends the flight's scoring at bus time `now_ns` (ns): later samples
+    /// still count in the stream statistics, not in the trace or the
+    /// failsafe changes.
+    pub fn end_flight_at(&mut self, now_ns: u64) {
+        self.flight_ended_ns.get_or_insert(now_ns);
     }
 
     /// Takes every queued sample of every stream.
@@ -86,6 +108,7 @@ impl VehicleMonitor {
     }
 
     fn observe(&mut self, sample: AnySample) {
+        let scored = self.flight_ended_ns.is_none_or(|end| sample.header().timestamp_ns < end);
         if let AnySample::Heartbeat(beat) = sample {
             let newest = self.heartbeats.entry(beat.process_name().to_owned()).or_default();
             *newest = (*newest).max(beat.header.timestamp_ns);
@@ -114,7 +137,7 @@ impl VehicleMonitor {
                 self.timing.telemetry(&telemetry);
                 // The trace is sampled at the deadlines (a period apart, as
                 // the scoring expects); steps a pose triggered fly between them.
-                if telemetry.trigger() != Ok(ComputeTrigger::Deadline) {
+                if telemetry.trigger() != Ok(ComputeTrigger::Deadline) || !scored {
                     return;
                 }
                 let (Some(start), Some(pose), Some(command)) = (self.mission_start_ns, self.pose, self.command) else {
@@ -133,7 +156,7 @@ impl VehicleMonitor {
                     failsafe: self.failsafe_changes.last().map_or(FailsafeAction::None, |&(_, action, _)| action),
                 });
             }
-            AnySample::FailsafeState(state) => {
+            AnySample::FailsafeState(state) if scored => {
                 let (Ok(action), Ok(reason)) = (state.action(), state.reason()) else { return };
                 if self
                     .failsafe_changes
@@ -143,7 +166,8 @@ impl VehicleMonitor {
                     self.failsafe_changes.push((state.header.timestamp_ns, action, reason));
                 }
             }
-            AnySample::VehicleTelemetry(_)
+            AnySample::FailsafeState(_)
+            | AnySample::VehicleTelemetry(_)
             | AnySample::FlightEvent(_)
             | AnySample::Heartbeat(_)
             | AnySample::SimTruth(_) => {}

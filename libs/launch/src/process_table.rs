@@ -46,6 +46,11 @@ pub struct ProcessSpec {
     pub role: &'static str,
     /// What its early end means for the flight.
     pub criticality: Criticality,
+    /// Whether a landing needs it (the link, motion capture for the
+    /// onboard estimator): if `launch` dies, it gets
+    /// [`runtime::shutdown::ORPHAN_SIGNAL`] instead of SIGTERM, and lands
+    /// its vehicle (or waits for the link to) before it stops.
+    pub outlives_launcher: bool,
     /// The streams (`<vehicle>/...`) and sockets it reads.
     pub reads: &'static [&'static str],
     /// The streams and sockets it writes.
@@ -65,6 +70,7 @@ pub const PROCESSES: [ProcessSpec; 7] = [
         package: "recorder",
         role: "recorder",
         criticality: Criticality::Recording,
+        outlives_launcher: false,
         reads: &["every stream"],
         writes: &["MCAP file", "heartbeat"],
         instances: recorder,
@@ -75,6 +81,7 @@ pub const PROCESSES: [ProcessSpec; 7] = [
         package: "sim-plant-process",
         role: "sim-plant",
         criticality: Criticality::Link,
+        outlives_launcher: true,
         reads: &["setpoint", "NatNet command port"],
         writes: &["vehicle-telemetry", "truth", "heartbeat", "NatNet frames"],
         instances: sim_plant,
@@ -85,6 +92,7 @@ pub const PROCESSES: [ProcessSpec; 7] = [
         package: "radio",
         role: "radio",
         criticality: Criticality::Link,
+        outlives_launcher: true,
         reads: &["setpoint", "pose", "events"],
         writes: &["vehicle-telemetry", "heartbeat", "Crazyradio"],
         instances: radio,
@@ -95,6 +103,7 @@ pub const PROCESSES: [ProcessSpec; 7] = [
         package: "sim-crazyflie",
         role: "radio",
         criticality: Criticality::Link,
+        outlives_launcher: true,
         reads: &["setpoint", "pose", "events", "NatNet command port"],
         writes: &["vehicle-telemetry", "truth", "heartbeat", "NatNet frames"],
         instances: radio_sim,
@@ -105,6 +114,7 @@ pub const PROCESSES: [ProcessSpec; 7] = [
         package: "controller",
         role: "controller",
         criticality: Criticality::Flight,
+        outlives_launcher: false,
         reads: &["pose", "position-command", "events", "vehicle-telemetry", "heartbeat"],
         writes: &["setpoint", "controller-telemetry", "failsafe", "heartbeat"],
         instances: controller,
@@ -115,6 +125,7 @@ pub const PROCESSES: [ProcessSpec; 7] = [
         package: "waypointer",
         role: "waypointer",
         criticality: Criticality::Flight,
+        outlives_launcher: false,
         reads: &["pose", "events"],
         writes: &["position-command", "heartbeat"],
         instances: waypointer,
@@ -125,6 +136,7 @@ pub const PROCESSES: [ProcessSpec; 7] = [
         package: "mocap",
         role: "mocap",
         criticality: Criticality::Flight,
+        outlives_launcher: true,
         reads: &["NatNet frames"],
         writes: &["pose", "heartbeat", "NatNet command port"],
         instances: mocap,

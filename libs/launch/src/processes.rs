@@ -1,7 +1,10 @@
 //! The launched OS processes: finding their binaries next to `flightstack`,
 //! starting them with their logs prefixed and forwarded, and stopping them
-//! (SIGTERM, then SIGKILL after a grace period). Each child also gets
-//! SIGTERM if `flightstack` itself dies.
+//! (SIGTERM, then SIGKILL after a grace period). Each runs in a process group
+//! of its own (a terminal's Ctrl-C reaches `flightstack` alone). If
+//! `flightstack` itself dies, each child gets SIGTERM, except those a
+//! landing needs (the link, `mocap`), which get SIGHUP and land the vehicle
+//! first.
 
 use std::io::{BufRead, BufReader, Read};
 use std::os::unix::process::CommandExt;
@@ -13,7 +16,7 @@ use std::time::{Duration, Instant};
 use anyhow::{bail, Context};
 use runtime::realtime::REALTIME_ENV;
 
-use crate::process_table::Instance;
+use crate::process_table::{spec, Instance};
 
 /// How long a process may take to stop after SIGTERM before it is killed.
 pub const STOP_GRACE: Duration = Duration::from_secs(5);
@@ -119,11 +122,18 @@ impl Launched {
     pub fn start(binaries: &ProcessBinaries, binary: &str, instance: Instance) -> anyhow::Result<Self> {
         let mut command = instance_command(binaries, binary, &instance);
         command.stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped());
-        // SAFETY: prctl(PR_SET_PDEATHSIG) is async-signal-safe and touches
-        // only the calling (child) process.
+        // If launch dies, what a landing needs lands the vehicle first; the
+        // rest stops (the controller's end is a lost controller to the link).
+        let death_signal =
+            if spec(binary).outlives_launcher { runtime::shutdown::ORPHAN_SIGNAL } else { libc::SIGTERM };
+        // SAFETY: prctl(PR_SET_PDEATHSIG) and setpgid(2) are async-signal-safe
+        // and touch only the calling (child) process.
         unsafe {
-            command.pre_exec(|| {
-                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+            command.pre_exec(move || {
+                libc::prctl(libc::PR_SET_PDEATHSIG, death_signal);
+                // A process group of its own: a terminal's Ctrl-C reaches
+                // launch alone, which lands the vehicle before it stops them.
+                libc::setpgid(0, 0);
                 Ok(())
             });
         }

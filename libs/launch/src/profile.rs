@@ -14,7 +14,7 @@ use serde::Deserialize;
 use sim_plant::plant_file::PlantConfig;
 use toml::Table;
 use vehicle::VehicleParams;
-use waypointer::{Mission, MissionRunner, StartPose};
+use waypointer::{Mission, MissionRunner, SegmentKind, StartPose};
 
 use crate::fleet;
 use crate::separation::{check_missions, Separation};
@@ -432,11 +432,12 @@ fn resolve(v: VehicleFile, dir: &Path) -> anyhow::Result<VehicleProfile> {
     let mission_file = dir.join(&v.mission);
     let mission = Mission::load(&mission_file).context("key `mission`")?;
     let initial_position_m = initial_position(v.initial_position, plant.floor_z_m)?;
+    let ground_z = plant.floor_z_m + plant.vehicle.geometry.contact_offset_m;
     if let Some(fence) = &v.geofence {
         fence.check().map_err(|(key, reason)| anyhow::anyhow!("key `geofence.{key}`: {reason}"))?;
-        let ground_z = plant.floor_z_m + plant.vehicle.geometry.contact_offset_m;
         mission_inside(&mission, &mission_file, fence, initial_position_m, ground_z)?;
     }
+    landings_reach_the_floor(&mission, &mission_file, &controller, ground_z)?;
     for (name, settings) in &v.realtime {
         settings.check().map_err(|(key, reason)| anyhow::anyhow!("key `realtime.{name}.{key}`: {reason}"))?;
     }
@@ -505,6 +506,44 @@ fn mission_inside(
                 section.kind,
                 fence.min_m,
                 fence.max_m
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Refuses a mission with a land segment that ends on the ground (an idle
+/// segment follows, or the mission's end) before the controller's reference
+/// model can bring the vehicle below its touchdown height
+/// ([`ControllerConfig::reference_landing_s`]), naming the mission file, the
+/// segment and the time it needs: the commands for the ground would then
+/// come in the air, and the controller would land the vehicle as a failsafe.
+fn landings_reach_the_floor(
+    mission: &Mission,
+    file: &Path,
+    controller: &ControllerConfig,
+    ground_z_m: f64,
+) -> anyhow::Result<()> {
+    let start = StartPose { x_m: 0.0, y_m: 0.0, yaw_rad: 0.0, ground_z_m };
+    let runner = MissionRunner::new(mission.clone(), start);
+    let sections = runner.sections();
+    for (i, land) in sections.iter().enumerate().filter(|(_, s)| s.kind == SegmentKind::Land) {
+        if sections.get(i + 1).is_some_and(|next| next.kind != SegmentKind::Idle) {
+            continue;
+        }
+        let from_m = i.checked_sub(1).map_or(0.0, |before| sections[before].setpoint.position_m[2] - ground_z_m);
+        let to_m = land.setpoint.position_m[2] - ground_z_m;
+        let lasts_s = land.end_s - land.start_s;
+        let needs_s = controller.reference_landing_s(from_m, to_m);
+        if needs_s.is_none_or(|needs| needs > lasts_s) {
+            bail!(
+                "key `mission`: mission {} segment {} (land from {from_m:.3} m) lasts {lasts_s:.2} s, but the \
+                 controller's reference model needs {} to come below its touchdown height ({} m) before the ground \
+                 phase that follows: lengthen the segment",
+                file.display(),
+                land.index,
+                needs_s.map_or("more than 60 s".to_owned(), |s| format!("{s:.2} s")),
+                controller.touchdown.height_m
             );
         }
     }
@@ -615,6 +654,44 @@ mod tests {
         let empty = wide.replace("max_m = [2.0, 2.0, 2.0]", "max_m = [-3.0, 2.0, 2.0]");
         let error = format!("{:#}", Profile::load(&write("fence-empty", &profile(&empty))).unwrap_err());
         assert!(error.contains("geofence.max_m"), "{error}");
+    }
+
+    #[test]
+    fn a_land_segment_too_short_to_reach_the_floor_is_refused_naming_the_file_and_segment() {
+        let mission = |land_s: f64| {
+            format!(
+                "[[segment]]\nkind = \"idle\"\nduration_s = 1.0\n[[segment]]\nkind = \"takeoff\"\nheight_m = 0.5\n\
+                 duration_s = 6.0\n[[segment]]\nkind = \"land\"\nheight_m = 0.0\nduration_s = {land_s}\n\
+                 [[segment]]\nkind = \"idle\"\nduration_s = 1.0\n"
+            )
+        };
+        let profile = |name: &str, land_s: f64| {
+            let file = write(name, "");
+            let mission_file = file.with_file_name("short-land.toml");
+            std::fs::write(&mission_file, mission(land_s)).unwrap();
+            let text = vehicle("cf1", None, "listen = \"127.0.0.1:1511\"", "").replace(
+                &crate::repository_root().join("deploy/missions/box.toml").display().to_string(),
+                "short-land.toml",
+            );
+            std::fs::write(&file, text).unwrap();
+            file
+        };
+        let error = format!("{:#}", Profile::load(&profile("short-land", 1.0)).unwrap_err());
+        assert!(
+            error.contains("short-land.toml") && error.contains("segment 2") && error.contains("touchdown"),
+            "{error}"
+        );
+        Profile::load(&profile("long-land", 8.0)).expect("an 8 s landing from 0.5 m reaches the floor");
+    }
+
+    #[test]
+    fn every_shipped_mission_lands_on_the_floor_before_its_ground_phase() {
+        let dir = crate::repository_root().join("deploy/missions");
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let file = entry.unwrap().path();
+            let mission = Mission::load(&file).unwrap();
+            landings_reach_the_floor(&mission, &file, &ControllerConfig::thesis(), 0.0).unwrap();
+        }
     }
 
     #[test]

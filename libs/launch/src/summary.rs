@@ -106,6 +106,9 @@ pub struct Summary {
     /// The link process whose end stopped the flight early; `None` if the flight ran to its end
     /// (or Ctrl-C), even when other processes failed.
     pub stopped_by: Option<String>,
+    /// How the stop's landing ended (`Landed`, `TimedOut`, `Interrupted`);
+    /// `None` when a link process's end stopped the flight.
+    pub stop: Option<String>,
     /// Stream figures by `<vehicle>/<stream>`.
     pub streams: BTreeMap<String, StreamSummary>,
     /// Flights by vehicle.

@@ -32,13 +32,32 @@ pub const DEFAULT_LOG_FILTER: &str = "info,iceoryx2_bb_loggers=error";
 
 /// Logs `tracing` events to stderr at `$RUST_LOG` (default [`DEFAULT_LOG_FILTER`]),
 /// without colours, so a parent process can prefix and forward the lines.
+/// A log line that cannot be written is dropped: a process whose parent
+/// (`launch`, which forwards its stderr) died must fly on, where
+/// tracing-subscriber would report the failed write with `eprintln!`, which
+/// panics on the broken pipe.
 pub fn init_logging() {
     tracing_subscriber::fmt()
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| DEFAULT_LOG_FILTER.into()),
         )
-        .with_writer(std::io::stderr)
+        .with_writer(|| LossyStderr)
         .with_ansi(false)
         .with_target(false)
         .init();
+}
+
+/// Standard error that reports every write as done, written or not.
+struct LossyStderr;
+
+impl std::io::Write for LossyStderr {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let _ = std::io::stderr().write_all(buf);
+        Ok(buf.len())
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        let _ = std::io::stderr().flush();
+        Ok(())
+    }
 }

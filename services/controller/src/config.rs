@@ -206,6 +206,21 @@ impl ControllerConfig {
         1.0 / self.rate_hz
     }
 
+    /// How long the altitude loop's reference model (`mrac.reference_a`,
+    /// `reference_b`), settled at the command `from_m`, takes after a step
+    /// to `to_m` to come below the touchdown height (heights above the
+    /// ground, m): the shortest land segment after which the controller
+    /// judges the vehicle on the floor. `None` if it does not within 60 s
+    /// (a landing aimed above the touchdown height).
+    pub fn reference_landing_s(&self, from_m: f64, to_m: f64) -> Option<f64> {
+        let a = nalgebra::Matrix2::from_fn(|i, j| self.mrac.reference_a[i][j]);
+        let b = nalgebra::Vector2::from(self.mrac.reference_b);
+        let mut model = crate::reference_model::ReferenceModel::new(a, b, self.period_s());
+        model.reset(a.try_inverse().map_or(nalgebra::Vector2::new(from_m, 0.0), |inv| -(inv * b) * from_m));
+        let periods = (60.0 * self.rate_hz).ceil() as u64;
+        (1..=periods).find(|_| model.step(to_m)[0] < self.touchdown.height_m).map(|n| n as f64 * self.period_s())
+    }
+
     fn validate(&self, file: &Path) -> Result<(), ConfigError> {
         require_positive(file, "rate_hz", self.rate_hz)?;
         let gains = [
@@ -303,5 +318,15 @@ mod tests {
         assert_eq!(parse(&DEFAULT_CONTROLLER_TOML.replace(key, "")).unwrap(), ErrorSignal::ReferenceDerivative);
         let err = parse(&DEFAULT_CONTROLLER_TOML.replace(key, "error_signal = \"x\"")).unwrap_err().to_string();
         assert!(err.contains("c.toml") && err.contains("second-state"), "{err}");
+    }
+
+    #[test]
+    fn the_reference_model_lands_from_half_a_metre_in_about_five_seconds_and_never_above_the_floor() {
+        let config = ControllerConfig::thesis();
+        let from_half_metre = config.reference_landing_s(0.5, -0.001).expect("lands");
+        // The slow pole of eq 4.33 is -0.88 /s: from 0.5 m to 4 mm takes ln(125) / 0.88 s.
+        assert!((4.5..6.0).contains(&from_half_metre), "{from_half_metre} s");
+        assert!(config.reference_landing_s(0.03, -0.001).unwrap() < from_half_metre);
+        assert_eq!(config.reference_landing_s(0.5, 0.2), None, "aimed above the touchdown height");
     }
 }

@@ -187,7 +187,9 @@ impl PositionController {
     /// hover estimate as thrust; computed from no pose (`pose_timestamp_ns` 0).
     pub fn blind_descent(&mut self, fraction: f64, yaw_rad: f64, header: SampleHeader) -> ControlOutput {
         self.step_s(header.timestamp_ns);
-        let thrust = (fraction * self.hover_estimate_pwm()).clamp(0.0, self.config.limits.thrust_max_pwm);
+        // A law that put out NaN may have learned it: then the model's hover thrust.
+        let hover = Some(self.hover_estimate_pwm()).filter(|h| h.is_finite()).unwrap_or(self.hover_pwm);
+        let thrust = (fraction * hover).clamp(0.0, self.config.limits.thrust_max_pwm);
         let telemetry = self.telemetry(header);
         let setpoint = AttitudeSetpoint { thrust_pwm: thrust as f32, ..motors_off(header, yaw_rad) };
         ControlOutput { setpoint, telemetry }
@@ -196,6 +198,30 @@ impl PositionController {
     /// Whether the controller holds the vehicle on the ground (motors off).
     pub fn is_on_ground(&self) -> bool {
         self.on_ground
+    }
+
+    /// Whether the newest pose puts the vehicle on the floor: lower than the
+    /// touchdown height above the ground and slower than the touchdown
+    /// speed. Without a pose, `false`. The only judge of a touchdown: a
+    /// command never stops the motors by itself.
+    pub fn measured_on_floor(&self) -> bool {
+        self.pose.is_some_and(|pose| self.on_floor(pose.position_m[2] - self.ground_z_m, self.velocity.velocity()[2]))
+    }
+
+    /// Whether a vehicle `height` (m) above the ground moving at
+    /// `vertical_speed` (m/s) is on the floor by the touchdown limits.
+    fn on_floor(&self, height: f64, vertical_speed: f64) -> bool {
+        height < self.config.touchdown.height_m && vertical_speed.abs() < self.config.touchdown.speed_m_s
+    }
+
+    /// Motors off now, wherever the vehicle is (the supervisor's motors-off
+    /// and emergency stop): the controller holds it on the ground from here,
+    /// heading `yaw_rad`.
+    pub fn cut_motors(&mut self, yaw_rad: f64, header: SampleHeader) -> ControlOutput {
+        self.step_s(header.timestamp_ns);
+        self.set_on_ground();
+        self.hover_window.clear();
+        ControlOutput { setpoint: motors_off(header, yaw_rad), telemetry: self.telemetry(header) }
     }
 
     /// The MRAC weights, empty for PID.
@@ -214,7 +240,9 @@ impl PositionController {
         let velocity = self.velocity.velocity();
         let height = position[2] - self.ground_z_m;
         let height_cmd = command.position_m[2] - self.ground_z_m;
-        let phase = command.phase().unwrap_or(FlightPhase::Idle);
+        // An unknown phase is no command to fly: the supervisor refuses it
+        // first; here it is flown as a hold where it points, never as idle.
+        let phase = command.phase().unwrap_or(FlightPhase::Holding);
         self.update_ground_state(phase, height, height_cmd, velocity[2]);
         if self.on_ground {
             self.hover_window.clear();
@@ -254,7 +282,7 @@ impl PositionController {
         let thrust_raw = self.hover_pwm + altitude_terms.total() + adaptive_pwm;
         let thrust = thrust_raw.clamp(limits.thrust_min_pwm, limits.thrust_max_pwm);
         self.saturation[2] = (thrust_raw - thrust).signum() * f64::from(u8::from(thrust_raw != thrust));
-        if !self.adaptation_frozen && header.timestamp_ns >= self.hover_due_ns {
+        if !self.adaptation_frozen && thrust.is_finite() && header.timestamp_ns >= self.hover_due_ns {
             self.hover_window.observe(thrust, velocity[2]);
             let period_ns = self.period_ns();
             self.hover_due_ns = (header.timestamp_ns / period_ns + 1) * period_ns;
@@ -321,22 +349,35 @@ impl PositionController {
         }
     }
 
-    /// Touchdown and take-off: down when landing (or told to idle) and close
-    /// to the ground and slow; up again when a command asks for height.
+    /// Makes the MRAC's output NaN from now on, as weights gone to infinity
+    /// would: the fault the supervised controller's tests inject.
+    #[cfg(test)]
+    pub(crate) fn poison_for_test(&mut self) {
+        self.pwm_per_acceleration = f64::NAN;
+    }
+
+    /// Holds the vehicle on the ground from now: motors off, the PID integrators cleared.
+    fn set_on_ground(&mut self) {
+        self.on_ground = true;
+        for axis in &mut self.axes {
+            axis.reset();
+        }
+    }
+
+    /// Touchdown and take-off: down only where the measurement says the
+    /// vehicle is on the floor (close to the ground and slow), when landing
+    /// or told to idle; up again when a command asks for height. A command
+    /// for the ground higher up is flown toward where it points (the
+    /// supervisor lands the vehicle first): never motors off in the air.
     fn update_ground_state(&mut self, phase: FlightPhase, height: f64, height_cmd: f64, vertical_speed: f64) {
         let touchdown = self.config.touchdown;
         let grounded_phase = matches!(phase, FlightPhase::Idle | FlightPhase::OnGround);
+        let on_floor = self.on_floor(height, vertical_speed);
         // Without the reset this is the thesis's controller, which had no
         // touchdown logic: it flies, and adapts, straight through each landing.
-        let landed = (self.config.mrac.reset_on_touchdown || self.failsafe_landing)
-            && phase == FlightPhase::Landing
-            && height < touchdown.height_m
-            && vertical_speed.abs() < touchdown.speed_m_s;
-        if !self.on_ground && (grounded_phase || landed) {
-            self.on_ground = true;
-            for axis in &mut self.axes {
-                axis.reset();
-            }
+        let landed = (self.config.mrac.reset_on_touchdown || self.failsafe_landing) && phase == FlightPhase::Landing;
+        if !self.on_ground && on_floor && (grounded_phase || landed) {
+            self.set_on_ground();
         } else if self.on_ground && !grounded_phase && height_cmd > touchdown.height_m {
             self.on_ground = false;
             self.saturation = [0.0; 3];

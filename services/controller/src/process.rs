@@ -143,6 +143,7 @@ pub fn main() -> anyhow::Result<()> {
     let mut newest_vehicle: Option<VehicleTelemetry> = None;
     let mut heard: [Option<u64>; FLIGHT_CRITICAL.len()] = [None; FLIGHT_CRITICAL.len()];
     let mut last_action = law.decision().action;
+    let mut unpublished = 0u64;
     let mut sequence = 0u64;
     runtime::wake_loop(&wake_on, &mut timer, |wake| -> anyhow::Result<ControlFlow<()>> {
         heartbeat.beat(ProcessState::Running);
@@ -198,8 +199,9 @@ pub fn main() -> anyhow::Result<()> {
             tracing::warn!(action = ?decision.action, reason = ?decision.reason, "failsafe");
             last_action = decision.action;
         }
-        // A non-finite output is refused by the bus; the vehicle then keeps
-        // the last setpoint until the firmware watchdog acts.
+        // The law's non-finite output never gets here: the supervised
+        // controller flies the blind descent instead. Telemetry that still
+        // holds one (weights gone to NaN) is refused by the bus and logged.
         let results = [
             setpoints.publish(out.control.setpoint),
             telemetry.publish(out.control.telemetry),
@@ -207,7 +209,11 @@ pub fn main() -> anyhow::Result<()> {
         ];
         for result in results {
             if let Err(e) = result {
-                tracing::error!("not published: {e}");
+                // Every tick would be a flood: the 1st, 2nd, 4th, 8th... failure.
+                unpublished += 1;
+                if unpublished.is_power_of_two() {
+                    tracing::error!(failures = unpublished, "not published: {e}");
+                }
             }
         }
         sequence += 1;

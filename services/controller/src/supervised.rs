@@ -10,7 +10,7 @@ use failsafe::{
     descent_floor_m, landing_spot_clear, level_path_clear, sidestep, Action, Decision, FenceState, Geofence, Inputs,
     OperatorRequest, SeparationState, Supervisor,
 };
-use ipc_types::{FailsafeState, FlightPhase, Pose, PositionCommand, SampleHeader};
+use ipc_types::{FailsafeState, FlightPhase, Payload, Pose, PositionCommand, SampleHeader};
 use vehicle::VehicleParams;
 
 use crate::config::ControllerConfig;
@@ -85,6 +85,15 @@ pub struct SupervisedController {
     newest_pose_unusable: bool,
     target: Option<Target>,
     separation: Option<NeighbourWatch>,
+    /// The newest position command with a known phase: one with an unknown
+    /// phase byte is refused, and this one ages instead.
+    mission: Option<PositionCommand>,
+    /// The header of the newest refused command, so each is counted once.
+    refused: Option<SampleHeader>,
+    /// Commands refused for an unknown phase since the start.
+    refused_commands: u64,
+    /// Whether the law has put out a value that is not finite: it is not flown again.
+    law_failed: bool,
 }
 
 /// How long a neighbour gone untracked still counts where it was last seen,
@@ -125,7 +134,35 @@ impl SupervisedController {
             newest_pose_unusable: false,
             target: None,
             separation: None,
+            mission: None,
+            refused: None,
+            refused_commands: 0,
+            law_failed: false,
         }
+    }
+
+    /// Position commands refused since the start for a phase byte that is no
+    /// [`FlightPhase`].
+    pub fn refused_commands(&self) -> u64 {
+        self.refused_commands
+    }
+
+    /// Takes `command` as the mission's newest unless its phase is unknown
+    /// (then it is counted, warned about once, and the last good one ages on);
+    /// returns the newest good one.
+    fn accept(&mut self, command: Option<&PositionCommand>) -> Option<PositionCommand> {
+        match command {
+            Some(c) if c.phase().is_ok() => self.mission = Some(*c),
+            Some(c) if self.refused != Some(c.header) => {
+                self.refused = Some(c.header);
+                self.refused_commands += 1;
+                if self.refused_commands == 1 {
+                    tracing::warn!(phase = c.phase, "position command refused: its phase byte is no flight phase");
+                }
+            }
+            _ => {}
+        }
+        self.mission
     }
 
     /// Watches other vehicles of the fleet (fed by
@@ -278,6 +315,7 @@ impl SupervisedController {
     ) -> SupervisedOutput {
         let now = header.timestamp_ns;
         let limits = *self.supervisor.limits();
+        let command = self.accept(command);
         let pose_age = self.newest_usable_pose_ns.map(|t| now.saturating_sub(t));
         let command_age = command.map(|c| now.saturating_sub(c.header.timestamp_ns));
         let position = self.law.pose().map(|p| p.position_m);
@@ -286,7 +324,8 @@ impl SupervisedController {
             (Some(fence), Some(p)) => fence.state(p, self.law.velocity()),
             _ => FenceState::Inside,
         };
-        let decision = self.supervisor.update(&Inputs {
+        let grounding = command.is_some_and(|c| matches!(c.phase(), Ok(FlightPhase::Idle | FlightPhase::OnGround)));
+        let mut inputs = Inputs {
             now_ns: now,
             airborne: !self.law.is_on_ground(),
             height_m: position.map_or(0.0, |p| p[2] - ground_z),
@@ -299,33 +338,22 @@ impl SupervisedController {
             fence,
             operator: external.operator,
             separation: self.separation_state(position, now),
-        });
+            ground_command_in_flight: grounding && !self.law.measured_on_floor(),
+            law_output_not_finite: self.law_failed,
+        };
         let frozen = self.newest_pose_unusable || pose_age.is_none_or(|a| a as f64 * 1e-9 > limits.pose_freeze_after_s);
         self.law.set_adaptation_frozen(frozen);
-        let mission = command.copied().unwrap_or_default();
-        let mut target = self.target_for(&decision, &mission);
-        let control = match decision.action {
-            Action::None => {
-                // Never take off without a usable pose.
-                let pose_usable = pose_age.is_some_and(|a| a as f64 * 1e-9 <= limits.pose_timeout_s);
-                let grounded = self.law.is_on_ground() && !pose_usable;
-                let flown = if grounded { with_phase(mission, FlightPhase::Idle) } else { mission };
-                self.law.update(&flown, header)
-            }
-            Action::Hold => self.law.update(&hold_command(&target, header), header),
-            Action::Land => {
-                self.law.set_failsafe_landing(true);
-                let landing = self.landing_command(&mut target, position, ground_z - LAND_BELOW_FLOOR_M, header);
-                self.law.update(&landing, header)
-            }
-            Action::BlindDescent => {
-                let fraction = decision.blind_thrust_fraction(now).expect("a blind descent has its plan");
-                self.law.blind_descent(fraction, target.yaw_rad, header)
-            }
-            Action::MotorsOff | Action::EmergencyStop => {
-                self.law.update(&with_phase(hold_command(&target, header), FlightPhase::Idle), header)
-            }
-        };
+        let mission = command.unwrap_or_default();
+        let mut decision = self.supervisor.update(&inputs);
+        let mut control = self.fly(&decision, &mission, position, header);
+        if !control.setpoint.is_finite() {
+            // The law failed: the blind descent from this tick on, inside the controller.
+            tracing::error!(setpoint = ?control.setpoint, "the altitude law put out a value that is not finite");
+            self.law_failed = true;
+            inputs.law_output_not_finite = true;
+            decision = self.supervisor.update(&Inputs { operator: None, ..inputs });
+            control = self.fly(&decision, &mission, position, header);
+        }
         let age_s = |age: Option<u64>| age.map_or(-1.0, |a| (a as f64 * 1e-9) as f32);
         let failsafe = FailsafeState {
             header,
@@ -338,6 +366,42 @@ impl SupervisedController {
             adaptation_frozen: u8::from(frozen),
         };
         SupervisedOutput { control, failsafe }
+    }
+
+    /// What `decision` flies this tick, with the `mission`'s newest good
+    /// command and the vehicle at `position` (m, world ENU).
+    fn fly(
+        &mut self,
+        decision: &Decision,
+        mission: &PositionCommand,
+        position: Option<[f64; 3]>,
+        header: SampleHeader,
+    ) -> ControlOutput {
+        let now = header.timestamp_ns;
+        let limits = *self.supervisor.limits();
+        let pose_age = self.newest_usable_pose_ns.map(|t| now.saturating_sub(t));
+        let mut target = self.target_for(decision, mission);
+        match decision.action {
+            Action::None => {
+                // Never take off without a usable pose.
+                let pose_usable = pose_age.is_some_and(|a| a as f64 * 1e-9 <= limits.pose_timeout_s);
+                let grounded = self.law.is_on_ground() && !pose_usable;
+                let flown = if grounded { with_phase(*mission, FlightPhase::Idle) } else { *mission };
+                self.law.update(&flown, header)
+            }
+            Action::Hold => self.law.update(&hold_command(&target, header), header),
+            Action::Land => {
+                self.law.set_failsafe_landing(true);
+                let floor_z_m = self.law.ground_z_m() - LAND_BELOW_FLOOR_M;
+                let landing = self.landing_command(&mut target, position, floor_z_m, header);
+                self.law.update(&landing, header)
+            }
+            Action::BlindDescent => {
+                let fraction = decision.blind_thrust_fraction(now).expect("a blind descent has its plan");
+                self.law.blind_descent(fraction, target.yaw_rad, header)
+            }
+            Action::MotorsOff | Action::EmergencyStop => self.law.cut_motors(target.yaw_rad, header),
+        }
     }
 
     /// The hold or landing target of `decision`: where the vehicle was when
@@ -391,6 +455,13 @@ mod tests {
         JumpUp,
         /// Delivered, but the waypointer dies at the fault: no command after it.
         CommandsStop,
+        /// Delivered, but the commands ask for the ground (idle at the floor)
+        /// during the fault, as a second waypointer's first ones do.
+        GroundCommand,
+        /// Delivered, but the commands carry a phase byte that is no phase during the fault.
+        UnknownPhase,
+        /// Delivered, but the law's output turns to NaN at the fault.
+        LawNaN,
     }
 
     /// What the plant really did from the fault on.
@@ -443,6 +514,7 @@ mod tests {
         };
         let (mut frozen_weights, mut was_resting, mut vz_before, mut sequence) = (None::<Vec<f64>>, false, 0.0, 0);
         let mut command = PositionCommand::default();
+        let mut poisoned = false;
         for step in 0..((fault_s + 7.0) * 1000.0) as u64 {
             let t = sim.time_s();
             if step % 5 == 0 {
@@ -451,6 +523,20 @@ mod tests {
                     if t < 1.0 { (FlightPhase::Idle, ground) } else { (FlightPhase::TakingOff, ground + height_m) };
                 if fate != Fate::CommandsStop || t < fault_s {
                     command = PositionCommand::new(header, [0.0, 0.0, z], 0.0, [0.0; 3], 1, phase);
+                }
+                if (fault_s..fault_s + fault_for_s).contains(&t) {
+                    match fate {
+                        Fate::GroundCommand => {
+                            command.phase = FlightPhase::Idle.as_u8();
+                            command.position_m[2] = ground;
+                        }
+                        Fate::UnknownPhase => command.phase = 99,
+                        _ => {}
+                    }
+                }
+                if fate == Fate::LawNaN && t >= fault_s && !poisoned {
+                    controller.law.poison_for_test();
+                    poisoned = true;
                 }
                 let out = controller.update(Some(&command), header, &ExternalInputs::default());
                 let sp = out.control.setpoint;
@@ -475,7 +561,7 @@ mod tests {
                 let mut pose = pose_of(&frame, sequence);
                 sequence += 1;
                 match if faulty { fate } else { Fate::Deliver } {
-                    Fate::Deliver | Fate::CommandsStop => {}
+                    Fate::Deliver | Fate::CommandsStop | Fate::GroundCommand | Fate::UnknownPhase | Fate::LawNaN => {}
                     Fate::Drop => continue,
                     Fate::JumpUp => pose.position_m[2] += 1.0,
                 }
@@ -559,6 +645,39 @@ mod tests {
             assert_safe(&format!("waypointer dead at {height} m"), height, &flown);
             assert_eq!(flown.actions, [Action::None, Action::Hold, Action::Land], "{flown:?}");
         }
+    }
+
+    #[test]
+    fn a_command_for_the_ground_in_flight_lands_and_never_stops_the_motors_in_the_air() {
+        // A second waypointer's idle commands for 2 s, then the mission's again.
+        for height in [0.5, 0.03] {
+            let flown = hover_with_fault(height, 9.0, 2.0, Fate::GroundCommand);
+            assert_safe(&format!("idle commanded at {height} m"), height, &flown);
+            assert_eq!(flown.actions, [Action::Land], "a landing from the first such command: {flown:?}");
+        }
+    }
+
+    #[test]
+    fn commands_with_an_unknown_phase_are_refused_hold_then_land() {
+        let flown = hover_with_fault(0.5, 9.0, 30.0, Fate::UnknownPhase);
+        assert_safe("unknown phase at 0.5 m", 0.5, &flown);
+        assert_eq!(flown.actions, [Action::None, Action::Hold, Action::Land], "{flown:?}");
+    }
+
+    #[test]
+    fn a_law_output_not_finite_descends_blind_and_gently() {
+        for height in [0.5, 0.03] {
+            let flown = hover_with_fault(height, 9.0, 0.0, Fate::LawNaN);
+            assert_safe(&format!("NaN law at {height} m"), height, &flown);
+            assert_eq!(flown.actions, [Action::BlindDescent, Action::MotorsOff], "{flown:?}");
+        }
+    }
+
+    #[test]
+    fn a_pose_outage_of_one_and_a_half_seconds_at_one_metre_reacquires_and_lands_where_the_vehicle_is() {
+        let flown = hover_with_fault(1.0, 9.0, 1.5, Fate::Drop);
+        assert_safe("1.5 s outage at 1.0 m", 1.0, &flown);
+        assert_eq!(flown.actions, [Action::None, Action::BlindDescent, Action::Land], "tracking back: {flown:?}");
     }
 
     #[test]

@@ -2,14 +2,16 @@
 //! at the recorded pace (scaled by `--speed`), stamped with the replay's
 //! clock, so tail, the model lab or a controller can run against a past
 //! flight. The events stream is not replayed: commands from the past must
-//! not land, stop or arm anything now.
+//! not land, stop or arm anything now. By default onto a bus of its own (a
+//! prefix it makes up and prints); onto a shared bus only where no flight
+//! process is alive, so a replay never flies a live vehicle.
 
 use std::collections::HashMap;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
-use ipc_types::{monotonic_now_ns, node_with_prefix, Stream};
+use ipc_types::{live_node_names, monotonic_now_ns, node_with_prefix, Stream, PREFIX_ENV};
 use recorder::{topic_stream, AnyPublisher, AnySample};
 
 /// One recorded sample: when it was logged (ns), its vehicle and the sample.
@@ -40,14 +42,53 @@ pub fn read_recording(file: &Path) -> anyhow::Result<Vec<Recorded>> {
     Ok(samples)
 }
 
-/// Replays `file` at `speed` times the recorded pace until it ends or Ctrl-C.
-pub fn run(file: &Path, speed: f64) -> anyhow::Result<()> {
+/// The processes whose nodes make a bus one a vehicle flies on (each names
+/// its node after itself).
+const FLIGHT_PROCESSES: [&str; 7] =
+    ["controller", "waypointer", "mocap", "sim-plant", "radio", "bridge", "bridge-import"];
+
+/// Where a replay publishes.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum ReplayBus {
+    /// A bus of its own: this iceoryx2 prefix.
+    Own(String),
+    /// The shell's bus (`FLIGHTSTACK_IOX_PREFIX`, else iceoryx2's default).
+    Shared,
+}
+
+impl ReplayBus {
+    /// A bus of this replay's own, named after its process id.
+    pub fn own() -> Self {
+        Self::Own(format!("replay_{}_", std::process::id()))
+    }
+}
+
+/// Replays `file` at `speed` times the recorded pace onto `bus` until it ends or Ctrl-C.
+pub fn run(file: &Path, speed: f64, bus: &ReplayBus) -> anyhow::Result<()> {
     let samples = read_recording(file)?;
     let Some(first) = samples.first().map(|(t, _, _)| *t) else {
         anyhow::bail!("{} holds no bus samples", file.display());
     };
     runtime::shutdown::install();
-    let node = node_with_prefix("replay", None)?;
+    let node = match bus {
+        ReplayBus::Own(prefix) => {
+            eprintln!("replaying onto a bus of its own; watch it with: {PREFIX_ENV}={prefix} flightstack tail");
+            node_with_prefix("replay", Some(prefix))?
+        }
+        ReplayBus::Shared => {
+            let node = node_with_prefix("replay", None)?;
+            let flying: Vec<String> =
+                live_node_names(&node)?.into_iter().filter(|n| FLIGHT_PROCESSES.contains(&n.as_str())).collect();
+            anyhow::ensure!(
+                flying.is_empty(),
+                "--onto-bus: refused, flight processes run on this bus ({}): the replayed commands, setpoints and \
+                 poses would reach their vehicle as fresh ones. Replay without --onto-bus (a bus of its own), or \
+                 stop the flight first",
+                flying.join(", ")
+            );
+            node
+        }
+    };
     let mut publishers: HashMap<(String, Stream), AnyPublisher> = HashMap::new();
     let started = Instant::now();
     let mut published = 0u64;

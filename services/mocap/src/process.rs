@@ -6,7 +6,8 @@
 //! it serves (`--body VEHICLE=ID`, one process for the whole stream: Motive
 //! sends every rigid body in each frame, and unicast streams to one client
 //! port). A pinned version skips the handshake, for a server that cannot
-//! answer one.
+//! answer one. If `launch` dies (SIGHUP) it serves poses on until the link
+//! process has left the bus: the onboard land flies on them.
 
 use std::io::ErrorKind;
 use std::net::{IpAddr, Ipv4Addr, SocketAddr, SocketAddrV4};
@@ -18,8 +19,13 @@ use crate::{decode_frame, socket, BodyObservation};
 use anyhow::Context;
 use clap::Parser;
 use ipc_types::{
-    monotonic_now_ns, node_with_prefix, open_publisher, BusNode, Pose, ProcessState, SampleHeader, StreamPublisher,
+    live_node_names, monotonic_now_ns, node_with_prefix, open_publisher, BusNode, Pose, ProcessState, SampleHeader,
+    StreamPublisher,
 };
+
+/// The nodes of the link processes (each names its node after itself): an
+/// orphaned mocap serves poses while one of them is on the bus.
+const LINK_NODES: [&str; 2] = ["radio", "sim-plant"];
 
 /// Command line of the `mocap` process.
 #[derive(Debug, Parser)]
@@ -91,7 +97,15 @@ pub fn main() -> anyhow::Result<()> {
     let mut buf = vec![0u8; 65_536];
     let mut window = (Instant::now(), 0u32, 0.0f64);
     let mut ignored = 0u64;
-    while !runtime::shutdown::requested() {
+    // Its launcher died: the onboard land needs the poses the radio forwards,
+    // so mocap serves them until the link has left the bus (looked up once a second).
+    let (mut orphan, mut link_gone, mut looked) = (runtime::shutdown::OrphanStop::default(), false, Instant::now());
+    while !runtime::shutdown::requested() && !orphan.due(link_gone) {
+        if runtime::shutdown::orphaned() && looked.elapsed() >= Duration::from_secs(1) {
+            looked = Instant::now();
+            let alive = live_node_names(&node).unwrap_or_default();
+            link_gone = !alive.iter().any(|n| LINK_NODES.contains(&n.as_str()));
+        }
         // Every datagram and every receive timeout: a silent server is no hung process.
         for output in &mut outputs {
             output.heartbeat.beat(ProcessState::Running);

@@ -449,7 +449,10 @@ async fn session(
     let (mut arming_inputs, mut poses_forwarded, mut last_refusal) = (ArmingInputs::default(), 0u32, None::<Refusal>);
     let disconnected = cf.wait_disconnect();
     tokio::pin!(disconnected);
-    while !runtime::shutdown::requested() {
+    // Its launcher died: the controller with it, so the onboard land flies
+    // (the stale-setpoint rule below); once the motors are off, the radio stops.
+    let (mut orphan, mut motors_off) = (runtime::shutdown::OrphanStop::default(), false);
+    while !runtime::shutdown::requested() && !orphan.due(motors_off) {
         tokio::select! {
             reason = &mut disconnected => return Ok(SessionEnd::LinkLost(reason)),
             wake = ticks.recv() => {
@@ -566,6 +569,7 @@ async fn session(
             Some(sample) = logs.recv() => {
                 downlink.heard(monotonic_now_ns());
                 if let Some(sample) = telemetry.push(&sample, link) {
+                    motors_off = sample.motor_pwm == [0; 4];
                     if let Err(e) = bus.telemetry.publish(sample) {
                         tracing::warn!("vehicle telemetry not published: {e}");
                     }

@@ -10,7 +10,9 @@
 //! true state on `<vehicle>/truth` (simulation only) for tests. When a
 //! vehicle's setpoints stop for 100 ms in flight it lands itself, as the
 //! Crazyflie's high-level commander would (`onboard_land`;
-//! `--no-onboard-land` leaves it to the commander watchdog).
+//! `--no-onboard-land` leaves it to the commander watchdog). If `launch`
+//! dies (SIGHUP, its parent-death signal) it flies on until every vehicle is
+//! down with its motors off, then stops.
 
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -183,7 +185,14 @@ pub fn main() -> anyhow::Result<()> {
     let mut fleet = Fleet::new(sims, touching_m);
     let mut timer = DeadlineTimer::at_rate_hz(f64::from(physics_hz));
     let (mut steps, mut frames, mut collisions) = (0u64, 0u64, 0u64);
+    let mut orphan = runtime::shutdown::OrphanStop::default();
     while !runtime::shutdown::requested() {
+        // Its launcher died: the vehicles land onboard (their setpoints
+        // stopped with the controllers), then the simulation stops.
+        if orphan.due(fleet.vehicles().iter().all(|sim| sim.motor_command() == [0; 4])) {
+            tracing::warn!("the launcher is gone and every vehicle is down with its motors off: stopping");
+            break;
+        }
         let tick = timer.wait();
         let now_ns = monotonic_now_ns();
         for (vehicle, sim) in vehicles.iter_mut().zip(fleet.vehicles_mut()) {

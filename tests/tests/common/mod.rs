@@ -279,15 +279,23 @@ pub fn short_mission_profile(dir: &Path) -> PathBuf {
 
 /// [`short_mission_profile`] with the plant `deploy/plants/<plant>.toml`.
 pub fn short_mission_profile_on(dir: &Path, plant: &str) -> PathBuf {
+    mission_profile(dir, "ground-effect-short", plant, None)
+}
+
+/// Writes a one-vehicle profile flying `deploy/missions/<mission>.toml` with
+/// MRAC-RBF on the plant `deploy/plants/<plant>.toml` into `dir`, over `radio`
+/// (a `radio` URI such as `sim://`) or, without one, `sim-plant`.
+pub fn mission_profile(dir: &Path, mission: &str, plant: &str, radio: Option<&str>) -> PathBuf {
     let root = repo().canonicalize().unwrap();
     let file = dir.join("profile.toml");
+    let link = radio.map(|uri| format!("radio = \"{uri}\"\n")).unwrap_or_default();
     std::fs::write(
         &file,
         format!(
             "[[vehicle]]\nname = \"cf1\"\ncontroller = \"mrac-rbf\"\n\
              controller_config = \"{root}/deploy/controllers/thesis.toml\"\n\
-             mission = \"{root}/deploy/missions/ground-effect-short.toml\"\n\
-             plant = \"{root}/deploy/plants/{plant}.toml\"\n\
+             mission = \"{root}/deploy/missions/{mission}.toml\"\n\
+             plant = \"{root}/deploy/plants/{plant}.toml\"\n{link}\
              [vehicle.mocap]\nlisten = \"127.0.0.1:{port}\"\ncommand_port = {command_port}\n",
             root = root.display(),
             port = free_udp_port(),
@@ -296,4 +304,19 @@ pub fn short_mission_profile_on(dir: &Path, plant: &str) -> PathBuf {
     )
     .unwrap();
     file
+}
+
+/// The pids of the processes running on `bus` (those whose environment
+/// holds its prefix), from /proc: what a test must not leave behind.
+pub fn processes_on(bus: &Bus) -> Vec<libc::pid_t> {
+    let needle = format!("{}={}", "FLIGHTSTACK_IOX_PREFIX", bus.prefix);
+    let Ok(entries) = std::fs::read_dir("/proc") else { return Vec::new() };
+    entries
+        .flatten()
+        .filter_map(|e| e.file_name().to_str().and_then(|n| n.parse::<libc::pid_t>().ok()))
+        .filter(|pid| {
+            std::fs::read(format!("/proc/{pid}/environ"))
+                .is_ok_and(|env| env.split(|&b| b == 0).any(|var| var == needle.as_bytes()))
+        })
+        .collect()
 }
