@@ -142,7 +142,9 @@ fn a_mission_flown_from_another_bus_over_zenoh_is_recorded_there() {
     assert!(poses.largest_gap_s < 1.0, "A's poses on B: {poses:?}");
     let on_b = pose_positions(&record);
     let both: Vec<u64> = on_b.keys().filter(|s| poses_on_a.contains_key(s)).copied().collect();
-    let differ: Vec<u64> = both.iter().filter(|s| on_b[s] != poses_on_a[s]).copied().collect();
+    // Equal to a nanometre: serde_json reads a float back within an ulp, not always exactly.
+    let same = |a: &[f64; 3], b: &[f64; 3]| a.iter().zip(b).all(|(a, b)| (a - b).abs() <= 1e-9);
+    let differ: Vec<u64> = both.iter().filter(|s| !same(&on_b[s], &poses_on_a[s])).copied().collect();
     println!(
         "{} poses seen on both buses under one sequence number; publisher rate on B {:.1} Hz",
         both.len(),

@@ -67,6 +67,9 @@ u8_enum! {
         /// The altitude law's output was not a finite number: the blind
         /// descent, the law's output unused.
         LawOutputNotFinite = 15,
+        /// A position command pointed outside the geofence: it is not flown,
+        /// the vehicle holds where it is until a command inside comes.
+        CommandOutsideFence = 16,
     }
 }
 

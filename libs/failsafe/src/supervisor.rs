@@ -6,7 +6,7 @@
 //!
 //! | action | raised by | cleared by |
 //! |---|---|---|
-//! | hold | position command older than `command_hold_after_s`; a neighbour below closer than the separation | a fresh command: back to the mission; the neighbour clear: land |
+//! | hold | position command older than `command_hold_after_s`, or pointing outside the geofence; a neighbour below closer than the separation | a fresh command (inside the fence): back to the mission; the neighbour clear: land |
 //! | land | command older than `command_land_after_s`, a critical heartbeat silent, link lost, battery low, soft fence, a neighbour beside or above closer than the separation, operator land, a command for the ground (idle, on the ground) while flying above the touchdown height | never (the vehicle stays down) |
 //! | blind descent | no usable pose for `pose_timeout_s`; the law's output not finite | usable poses for `pose_recovery_s`: land (never after a law failure) |
 //! | motors off | hard fence, or the blind descent's planned duration ran out | never |
@@ -68,6 +68,8 @@ pub struct Inputs {
     pub ground_command_in_flight: bool,
     /// Whether the altitude law has put out a value that is not finite.
     pub law_output_not_finite: bool,
+    /// Whether the newest position command points outside the geofence.
+    pub command_outside_fence: bool,
 }
 
 /// The supervisor's decision after a tick.
@@ -184,6 +186,7 @@ impl Supervisor {
                 Reason::HeartbeatLost,
             ),
             (flying && older(inputs.command_age_ns, l.command_land_after_s), Action::Land, Reason::CommandLost),
+            (flying && inputs.command_outside_fence, Action::Hold, Reason::CommandOutsideFence),
             (flying && older(inputs.command_age_ns, l.command_hold_after_s), Action::Hold, Reason::CommandStale),
             (flying && inputs.separation == SeparationState::NeighbourBelow, Action::Hold, Reason::SeparationBreach),
         ];
@@ -199,6 +202,9 @@ impl Supervisor {
             Action::Hold if self.decision.reason == Reason::SeparationBreach => {
                 (inputs.separation == SeparationState::Clear).then_some((Action::Land, Reason::SeparationBreach))
             }
+            Action::Hold if self.decision.reason == Reason::CommandOutsideFence => (!inputs.command_outside_fence
+                && inputs.command_age_ns.is_some_and(|a| a <= ns(self.limits.command_hold_after_s)))
+            .then_some((Action::None, Reason::None)),
             Action::Hold => inputs
                 .command_age_ns
                 .is_some_and(|a| a <= ns(self.limits.command_hold_after_s))
@@ -260,6 +266,7 @@ mod tests {
             separation: SeparationState::Clear,
             ground_command_in_flight: false,
             law_output_not_finite: false,
+            command_outside_fence: false,
         }
     }
 
@@ -481,5 +488,16 @@ mod tests {
         let planned = d.blind_descent.expect("a planned descent").duration_s();
         let timeline = script(&mut s, 1500, 1000 + (planned * 1e3) as u64 + 10, failed);
         assert_eq!(timeline.last().map(|&(_, a, r)| (a, r)), Some((Action::MotorsOff, Reason::BlindDescentTimeout)));
+    }
+
+    #[test]
+    fn a_command_outside_the_fence_holds_until_one_inside_comes() {
+        let mut s = Supervisor::new(limits());
+        let outside = |t: u64| Inputs { command_outside_fence: (1000..1500).contains(&t), ..healthy(t) };
+        let timeline = script(&mut s, 0, 2000, outside);
+        assert_eq!(first(&timeline, Action::Hold), Some((1000, Reason::CommandOutsideFence)));
+        assert!(timeline[1000..1500].iter().all(|&(_, a, _)| a == Action::Hold), "never flown");
+        assert_eq!(timeline[1500].1, Action::None, "a command inside the fence: the mission again");
+        assert!(first(&timeline, Action::Land).is_none());
     }
 }

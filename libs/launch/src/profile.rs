@@ -407,6 +407,12 @@ fn resolve(v: VehicleFile, dir: &Path) -> anyhow::Result<VehicleProfile> {
         (link, plant)
     } else {
         let uri = v.radio.clone().unwrap_or_default();
+        if v.geofence.is_none() && ["radio://", "usb://"].iter().any(|scheme| uri.starts_with(scheme)) {
+            bail!(
+                "key `geofence`: missing; a real Crazyflie (radio {uri:?}) flies only inside a fence: add a \
+                 [vehicle.geofence] table (min_m, max_m, hard_margin_m, max_speed_m_s; see deploy/lab.toml)"
+            );
+        }
         if v.plant.is_some() {
             bail!(
                 "key `plant`: a real vehicle (radio {uri:?}) is not simulated; name its `vehicle` file and `floor_z_m` instead"
@@ -577,9 +583,16 @@ pub(super) mod test_files {
                 radio.map_or(String::new(), |uri| format!("radio = \"{uri}\"\n"))
             ),
         };
+        // A real Crazyflie needs a fence: the lab's, unless the test gives its own.
+        let real = radio.is_some_and(|uri| uri.starts_with("radio://") || uri.starts_with("usb://"));
+        let fence = if real && !extra.contains("geofence") {
+            "geofence = { min_m = [-2.0, -2.0, -1.0], max_m = [2.0, 2.0, 2.0], hard_margin_m = 0.3, max_speed_m_s = 1.5 }\n"
+        } else {
+            ""
+        };
         format!(
             "[[vehicle]]\nname = \"{name}\"\ncontroller = \"pid\"\nmission = \"{}\"\n\
-             {link}mocap = {{ {mocap} }}\n{extra}",
+             {link}mocap = {{ {mocap} }}\n{fence}{extra}",
             root.join("deploy/missions/box.toml").display(),
         )
     }
@@ -654,6 +667,20 @@ mod tests {
         let empty = wide.replace("max_m = [2.0, 2.0, 2.0]", "max_m = [-3.0, 2.0, 2.0]");
         let error = format!("{:#}", Profile::load(&write("fence-empty", &profile(&empty))).unwrap_err());
         assert!(error.contains("geofence.max_m"), "{error}");
+    }
+
+    #[test]
+    fn a_real_crazyflie_without_a_fence_is_refused_naming_the_file() {
+        let mocap = "listen = \"127.0.0.1:1511\"";
+        let bare = vehicle("cf1", Some("radio://0/80/2M/E7E7E7E7E7"), mocap, "")
+            .lines()
+            .filter(|l| !l.starts_with("geofence"))
+            .collect::<Vec<_>>()
+            .join("\n");
+        let error = format!("{:#}", Profile::load(&write("no-fence", &bare)).unwrap_err());
+        assert!(error.contains("profile.toml") && error.contains("key `geofence`: missing"), "{error}");
+        Profile::load(&write("fenced", &vehicle("cf1", Some("radio://0/80/2M/E7E7E7E7E7"), mocap, "")))
+            .expect("with the fence it loads");
     }
 
     #[test]

@@ -340,6 +340,10 @@ impl SupervisedController {
             separation: self.separation_state(position, now),
             ground_command_in_flight: grounding && !self.law.measured_on_floor(),
             law_output_not_finite: self.law_failed,
+            command_outside_fence: match (self.geofence, command) {
+                (Some(fence), Some(c)) => !fence.contains(c.position_m),
+                _ => false,
+            },
         };
         let frozen = self.newest_pose_unusable || pose_age.is_none_or(|a| a as f64 * 1e-9 > limits.pose_freeze_after_s);
         self.law.set_adaptation_frozen(frozen);
