@@ -1,7 +1,9 @@
 #!/usr/bin/env python3
 """Opens a flightstack MCAP recording with the Python `mcap` reader and checks
 each stream's rate: every channel has a schema, every message parses as JSON,
-and the rates given as TOPIC=HZ[:TOLERANCE] hold.
+and the rates given as TOPIC=HZ[:TOLERANCE] hold. A rate is the publisher's:
+how far the samples' sequence numbers advanced over their span, so samples a
+loaded recorder did not keep still count; they must also come in order.
 
     python3 tests/check_mcap.py out.mcap /cf1/setpoint=200:2 /cf1/position-command=50:1 /cf1/pose=120:3
 
@@ -29,6 +31,17 @@ from mcap.reader import make_reader
 def rate_of(times):
     span = (max(times) - min(times)) * 1e-9 if len(times) > 1 else 0.0
     return (len(times) - 1) / span if span > 0 else 0.0
+
+
+def publisher_rate(times, samples):
+    """The publisher's rate (Hz) from the samples' header sequence numbers
+    over the span of their publish times, and how many came out of order."""
+    sequences = [s["header"]["sequence"] for s in samples if "header" in s]
+    span = (max(times) - min(times)) * 1e-9 if len(times) > 1 else 0.0
+    if len(sequences) < 2 or span <= 0:
+        return rate_of(times), 0
+    out_of_order = sum(1 for a, b in zip(sequences, sequences[1:]) if b <= a)
+    return (sequences[-1] - sequences[0]) / span, out_of_order
 
 
 def check(rates, expectations):
@@ -85,12 +98,18 @@ def main(path, expectations):
                 raise SystemExit(f"{channel.topic}: no jsonschema schema")
             samples.setdefault(channel.topic, []).append(json.loads(message.data))
             stamps.setdefault(channel.topic, []).append(message.publish_time)
+    published = {topic: publisher_rate(times, samples[topic]) for topic, times in stamps.items()}
     for topic, times in sorted(stamps.items()):
-        print(f"{topic:<32} {len(times):>7} messages {rate_of(times):>8.2f} Hz")
+        rate, out_of_order = published[topic]
+        print(f"{topic:<32} {len(times):>7} messages {rate_of(times):>8.2f} Hz kept, {rate:>8.2f} Hz published")
     rates = [e for e in expectations if e.startswith("/")]
+    disordered = [t for t in (e.partition("=")[0] for e in rates) if published.get(t, (0, 0))[1] > 0]
+    for topic in disordered:
+        print(f"FAIL {topic}: {published[topic][1]} samples out of order")
     controllers = [e.partition("=") for e in expectations if not e.startswith("/")]
     failed = [check_controller(vehicle, target, samples) for vehicle, _, target in controllers]
-    return max([check({topic: rate_of(times) for topic, times in stamps.items()}, rates), *map(int, failed)])
+    rates_failed = check({topic: rate for topic, (rate, _) in published.items()}, rates)
+    return max([rates_failed, int(bool(disordered)), *map(int, failed)])
 
 
 if __name__ == "__main__":
