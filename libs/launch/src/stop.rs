@@ -14,9 +14,6 @@ use ipc_types::{open_publisher, BusNode, FlightEvent, FlightEventKind, SampleHea
 use crate::monitor::VehicleMonitor;
 use crate::profile::VehicleProfile;
 
-/// The stop's landing command aims this far into the floor, m: the
-/// controller's failsafe landing (`LAND_BELOW_FLOOR_M`).
-const LANDING_AIM_BELOW_FLOOR_M: f64 = 0.05;
 /// Added to the reference model's landing time for the wait's bound.
 pub const LANDING_MARGIN: Duration = Duration::from_secs(5);
 /// The motors must stay off this long before a vehicle counts as down.
@@ -58,7 +55,8 @@ impl StopLanding {
                 continue;
             }
             let height = monitor.height_m().unwrap_or(0.0).max(0.0);
-            let landing_s = vehicle.controller.reference_landing_s(height, -LANDING_AIM_BELOW_FLOOR_M).unwrap_or(60.0);
+            let landing_s =
+                vehicle.controller.reference_landing_s(height, -controller::LAND_BELOW_FLOOR_M).unwrap_or(60.0);
             bound = bound.max(Duration::from_secs_f64(landing_s) + LANDING_MARGIN);
             let events = open_publisher::<FlightEvent>(node, &vehicle.name)?;
             let event = FlightEvent::new(SampleHeader::now(0), FlightEventKind::LandNow, std::process::id());

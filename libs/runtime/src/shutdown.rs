@@ -109,7 +109,8 @@ pub struct OrphanStop {
 impl OrphanStop {
     /// Whether to stop now, `settled` saying whether what it waits for holds.
     pub fn due(&mut self, settled: bool) -> bool {
-        self.due_at(orphaned(), settled, Instant::now())
+        // While the launcher lives (every tick of a 1 kHz loop) not even the clock is read.
+        orphaned() && self.due_at(true, settled, Instant::now())
     }
 
     /// [`Self::due`] at `now` with the launcher dead (`orphaned`) or not: the

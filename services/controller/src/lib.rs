@@ -19,4 +19,4 @@ pub mod velocity;
 
 pub use config::ControllerConfig;
 pub use position::{ControlOutput, ControllerChoice, PositionController};
-pub use supervised::{ExternalInputs, SupervisedController, SupervisedOutput};
+pub use supervised::{ExternalInputs, SupervisedController, SupervisedOutput, LAND_BELOW_FLOOR_M};

@@ -19,6 +19,11 @@ use serde::Deserialize;
 /// Motive's 120 Hz): one stray frame is no track.
 pub const REACQUIRE_POSES: u32 = 12;
 
+/// How far above the last usable pose a re-acquired one may lie, m: the
+/// fault campaign's blind descents rose at most 5 mm (docs/safety.md); an
+/// allowance well above that, far below a stray marker's offset.
+pub const REACQUIRE_MAX_RISE_M: f64 = 0.1;
+
 /// The gate's limits, the `[pose_gate]` table of a controller file.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -106,8 +111,11 @@ impl PoseGate {
     fn reacquired(&mut self, pose: &Pose, after_outage: bool) -> bool {
         let (t, p) = (pose.header.timestamp_ns, pose.position_m);
         let Some((last_t, last_p)) = self.last_usable else { return false };
-        // Within reach of the last usable pose over the whole outage, uncapped.
-        if !self.within_reach(last_p, p, self.seconds(last_t, t)) {
+        // Within reach of the last usable pose over the whole outage, uncapped,
+        // and not above it: the blind descent flown meanwhile never climbs
+        // more than its hover-estimate error allows, so a pose higher up is a
+        // stray marker, which the landing would then fly the vehicle down by.
+        if !self.within_reach(last_p, p, self.seconds(last_t, t)) || p[2] > last_p[2] + REACQUIRE_MAX_RISE_M {
             return false;
         }
         self.recovering |= after_outage;
@@ -194,9 +202,13 @@ mod tests {
         // Back after 0.5 s, alternating 0.6 and 0.2 m: no run.
         let scattered = (0..40).map(|k| gate.judge(&pose(500 + 8 * k, if k % 2 == 0 { 0.6 } else { 0.2 })));
         assert!(scattered.into_iter().all(|v| v == PoseVerdict::Jump));
+        // Back after 1.5 s, 0.5 m higher: no blind descent climbs so.
+        let mut gate = PoseGate::new(CONFIG);
+        gate.judge(&pose(0, 1.0));
+        assert!((0..40).all(|k| gate.judge(&pose(1500 + 8 * k, 1.5)) == PoseVerdict::Jump));
         // Back after 0.2 s, 5 m away: farther than 3 m/s over the outage.
         let mut gate = PoseGate::new(CONFIG);
         gate.judge(&pose(0, 1.0));
-        assert!((0..40).all(|k| gate.judge(&pose(200 + 8 * k, 6.0)) == PoseVerdict::Jump));
+        assert!((0..40).all(|k| gate.judge(&pose(200 + 8 * k, -4.0)) == PoseVerdict::Jump));
     }
 }

@@ -23,7 +23,7 @@ use crate::position::{ControlOutput, ControllerChoice, PositionController};
 /// floor, as the missions' 3 cm landings are, a landing from 0.5 m takes
 /// about 6 s to touch; aimed 5 cm in, the vehicle crosses the floor at 91 %
 /// of the step, about 2.6 s after it, still slower than 0.1 m/s.
-const LAND_BELOW_FLOOR_M: f64 = 0.05;
+pub const LAND_BELOW_FLOOR_M: f64 = 0.05;
 
 /// What the supervisor hears from outside the controller in one tick.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
