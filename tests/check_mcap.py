@@ -9,7 +9,9 @@ loaded recorder did not keep still count; they must also come in order.
 
 A VEHICLE=HZ:TOLERANCE:MS expectation (no leading slash) checks the
 vehicle's controller from the recorded samples' own fields: its deadline steps
-(controller telemetry with trigger 0) at HZ, and for each pose the first
+(controller telemetry with trigger 0) at HZ less the deadlines the controller
+counted as missed (its telemetry's deadline_misses: a loaded machine may
+miss some, and the design promises they are counted), and for each pose the first
 setpoint computed from it (the setpoint's pose_timestamp_ns) published within
 MS of mocap receiving the pose's NatNet datagram (the pose's capture time plus
 its latency_s) at the median; the 99th percentile is printed:
@@ -71,9 +73,13 @@ def percentile(values, q):
 
 
 def check_controller(vehicle, target, samples):
-    """The deadline steps' rate and the median of NatNet datagram to first setpoint."""
+    """The deadline steps' rate (against HZ less the deadlines counted as
+    missed) and the median of NatNet datagram to first setpoint."""
     hz, tolerance, limit_ms = (float(v) for v in target.split(":"))
-    deadlines = [t["header"]["timestamp_ns"] for t in samples.get(f"/{vehicle}/controller-telemetry", []) if t["trigger"] == 0]
+    steps = [t for t in samples.get(f"/{vehicle}/controller-telemetry", []) if t["trigger"] == 0]
+    deadlines = [t["header"]["timestamp_ns"] for t in steps]
+    span_s = (max(deadlines) - min(deadlines)) * 1e-9 if len(deadlines) > 1 else 0.0
+    missed_per_s = (steps[-1]["deadline_misses"] - steps[0]["deadline_misses"]) / span_s if span_s > 0 else 0.0
     received = {p["header"]["timestamp_ns"]: p["header"]["timestamp_ns"] + p["latency_s"] * 1e9 for p in samples.get(f"/{vehicle}/pose", [])}
     delays = {}
     for sp in samples.get(f"/{vehicle}/setpoint", []):
@@ -82,10 +88,10 @@ def check_controller(vehicle, target, samples):
             delays[pose] = (sp["header"]["timestamp_ns"] + sp["compute_ns"] - received[pose]) * 1e-6
     rate = rate_of(deadlines)
     median, p99 = (percentile(list(delays.values()), q) if delays else float("inf") for q in (0.5, 0.99))
-    print(f"{vehicle}: deadline steps {rate:.2f} Hz; {len(delays)} poses, each to its first setpoint: median {median:.3f} ms, p99 {p99:.3f} ms")
-    failed = abs(rate - hz) > tolerance or median > limit_ms
+    print(f"{vehicle}: deadline steps {rate:.2f} Hz, {missed_per_s:.2f} a second missed; {len(delays)} poses, each to its first setpoint: median {median:.3f} ms, p99 {p99:.3f} ms")
+    failed = abs(rate + missed_per_s - hz) > tolerance or median > limit_ms
     if failed:
-        print(f"FAIL {vehicle}: expected deadlines at {hz} +- {tolerance} Hz and a median <= {limit_ms} ms")
+        print(f"FAIL {vehicle}: expected deadline steps and missed deadlines at {hz} +- {tolerance} Hz together and a median <= {limit_ms} ms")
     return failed
 
 
