@@ -1,9 +1,21 @@
 //! The blind descent: what the vehicle flies when no position can be had.
 //! Level attitude and an open-loop thrust profile as fractions of the hover
-//! thrust estimate: a small deficit to start sinking, coasting a little
-//! below hover at the descent speed, a ramp down where the floor is
-//! expected, then motors off. Its duration follows from the last known
-//! height, and is the supervisor's motors-off deadline.
+//! thrust estimate, planned once from the last known height and vertical
+//! speed:
+//!
+//! 1. a brisk descent: accelerate down, coast at the descent speed, brake
+//!    to the approach speed at the approach height (the shorter the time
+//!    blind, the less an error of the hover estimate can build up: 1 % of
+//!    the estimate is 0.1 m/s^2, 0.25 m/s after 2.5 s);
+//! 2. the approach: a constant deficit below the estimate, kept until a
+//!    vehicle whose estimate is `estimate_error_high` too high has reached
+//!    the floor too (a deficit that large also keeps the ground-effect
+//!    cushion from tossing a landed vehicle far back up);
+//! 3. a ramp down to a thrust the cushion cannot lift, then motors off.
+//!
+//! Every vehicle in the estimate's band reaches the floor at the
+//! approach's speed plus what its error adds; no phase climbs for a right
+//! estimate. Its duration is the supervisor's motors-off deadline.
 
 use serde::Deserialize;
 
@@ -16,17 +28,24 @@ const GRAVITY_M_S2: f64 = 9.81;
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BlindDescentParams {
-    /// Sink speed to reach, m/s.
-    pub speed_m_s: f64,
-    /// Thrust deficit while accelerating down, fraction of the hover estimate.
-    pub accelerate_deficit: f64,
-    /// Thrust deficit while coasting down, fraction of the hover estimate
-    /// (above 0: an estimate high by less than it still sinks; one high by
-    /// more climbs while coasting, the profile being open loop).
-    pub coast_deficit: f64,
-    /// The ramp starts this long before the floor is expected, s.
-    pub ramp_lead_s: f64,
-    /// Duration of the ramp, s.
+    /// Thrust deficit while accelerating down and surplus while braking,
+    /// fraction of the hover estimate.
+    pub brisk_fraction: f64,
+    /// Fastest sink speed of the brisk descent, m/s.
+    pub descent_speed_m_s: f64,
+    /// Height above the floor where the approach starts, m.
+    pub approach_height_m: f64,
+    /// Sink speed at the approach's start, m/s.
+    pub approach_speed_m_s: f64,
+    /// Thrust deficit of the approach, fraction of the hover estimate (above
+    /// `estimate_error_high`, or a vehicle with that error never sinks).
+    pub approach_deficit: f64,
+    /// How much too high the hover estimate may be, fraction: the approach
+    /// lasts until such a vehicle reached the floor too.
+    pub estimate_error_high: f64,
+    /// The approach goes on this long after that vehicle's arrival, s.
+    pub approach_margin_s: f64,
+    /// Duration of the ramp after the approach, s.
     pub ramp_s: f64,
     /// Thrust at the ramp's end, fraction of the hover estimate.
     pub ramp_end_fraction: f64,
@@ -35,11 +54,13 @@ pub struct BlindDescentParams {
 }
 
 impl BlindDescentParams {
-    /// Checks ranges: positive speed and times, deficits and fractions inside 0..1.
+    /// Checks ranges: positive speeds, heights and times, fractions inside
+    /// 0..1, an approach deficit above the estimate error it allows for.
     pub fn check(&self) -> Result<(), InvalidLimit> {
         let fractions = [
-            ("blind_descent.accelerate_deficit", self.accelerate_deficit, true),
-            ("blind_descent.coast_deficit", self.coast_deficit, false),
+            ("blind_descent.brisk_fraction", self.brisk_fraction, true),
+            ("blind_descent.approach_deficit", self.approach_deficit, true),
+            ("blind_descent.estimate_error_high", self.estimate_error_high, false),
             ("blind_descent.ramp_end_fraction", self.ramp_end_fraction, false),
         ];
         for (key, value, must_be_positive) in fractions {
@@ -48,27 +69,58 @@ impl BlindDescentParams {
                 return Err(InvalidLimit { key, reason: format!("must lie in (0, 1) or [0, 1), got {value}") });
             }
         }
-        let times = [
-            ("blind_descent.speed_m_s", self.speed_m_s, false),
-            ("blind_descent.ramp_lead_s", self.ramp_lead_s, true),
+        let positive = [
+            ("blind_descent.descent_speed_m_s", self.descent_speed_m_s, false),
+            ("blind_descent.approach_height_m", self.approach_height_m, true),
+            ("blind_descent.approach_speed_m_s", self.approach_speed_m_s, true),
+            ("blind_descent.approach_margin_s", self.approach_margin_s, true),
             ("blind_descent.ramp_s", self.ramp_s, false),
             ("blind_descent.settle_s", self.settle_s, true),
         ];
-        for (key, value, zero_ok) in times {
+        for (key, value, zero_ok) in positive {
             if !(value.is_finite() && (value > 0.0 || zero_ok && value == 0.0)) {
                 return Err(InvalidLimit { key, reason: format!("must be a finite number above 0, got {value}") });
             }
+        }
+        if self.approach_speed_m_s > self.descent_speed_m_s {
+            return Err(InvalidLimit {
+                key: "blind_descent.approach_speed_m_s",
+                reason: "must not exceed descent_speed_m_s".into(),
+            });
+        }
+        if self.approach_deficit <= self.estimate_error_high {
+            return Err(InvalidLimit {
+                key: "blind_descent.approach_deficit",
+                reason: format!(
+                    "must exceed estimate_error_high ({}): a vehicle whose estimate is that high would never sink",
+                    self.estimate_error_high
+                ),
+            });
         }
         Ok(())
     }
 }
 
-/// One planned blind descent from a known height.
+/// How long a change of sink speed from `from_m_s` to `to_m_s` (m/s, down)
+/// takes at `acceleration` (m/s^2), and how far the vehicle sinks meanwhile
+/// (m; from v^2 - v0^2 = 2 a d, signed: a climbing vehicle first rises).
+fn speed_change(from_m_s: f64, to_m_s: f64, acceleration: f64) -> (f64, f64) {
+    let signed = if to_m_s >= from_m_s { acceleration } else { -acceleration };
+    ((to_m_s - from_m_s) / signed, (to_m_s * to_m_s - from_m_s * from_m_s) / (2.0 * signed))
+}
+
+/// One planned blind descent from a known height: the ends of its phases,
+/// s after the start.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BlindDescent {
     params: BlindDescentParams,
-    accelerate_s: f64,
-    ramp_start_s: f64,
+    /// Thrust fraction of the first phase: below the estimate to speed the
+    /// sink up, above it for a vehicle sinking faster than the peak.
+    first_fraction: f64,
+    accelerate_end_s: f64,
+    coast_end_s: f64,
+    brake_end_s: f64,
+    approach_end_s: f64,
     duration_s: f64,
 }
 
@@ -80,38 +132,70 @@ impl BlindDescent {
     pub fn plan(params: BlindDescentParams, height_m: f64, vertical_speed_m_s: f64) -> Self {
         let finite_or_zero = |v: f64| if v.is_finite() { v } else { 0.0 };
         let height = finite_or_zero(height_m).max(0.0);
-        let v0 = finite_or_zero(vertical_speed_m_s);
-        let acceleration = params.accelerate_deficit * GRAVITY_M_S2;
-        // Accelerate from v0 to -speed; already sinking faster, coast at once.
-        let full_accelerate_s = ((v0 + params.speed_m_s) / acceleration).max(0.0);
-        let height_after = height + v0 * full_accelerate_s - 0.5 * acceleration * full_accelerate_s.powi(2);
-        let (accelerate_s, floor_s) = if height_after <= 0.0 {
-            let t = (v0 + (v0 * v0 + 2.0 * acceleration * height).sqrt()) / acceleration;
-            (t, t)
-        } else {
-            let sink = (-(v0 - acceleration * full_accelerate_s)).max(params.speed_m_s);
-            (full_accelerate_s, full_accelerate_s + height_after / sink)
-        };
-        let ramp_start_s = (floor_s - params.ramp_lead_s).max(0.0);
-        let duration_s = ramp_start_s + params.ramp_s + params.settle_s;
-        Self { params, accelerate_s, ramp_start_s, duration_s }
+        let sink = -finite_or_zero(vertical_speed_m_s);
+        let brisk = params.brisk_fraction * GRAVITY_M_S2;
+        let approach_speed = params.approach_speed_m_s;
+        let above_approach = height - params.approach_height_m;
+        // Above the approach height: first to the brisk descent's peak
+        // speed (braking to it if sinking faster), coasting, then braking to
+        // the approach speed; the peak from v^2 - v0^2 = 2 a d over the first
+        // and last phase. Below it, only braking to the approach speed if
+        // sinking faster.
+        let no_change = (0.0, 0.0);
+        let (peak, (accelerate_s, first_m), (brake_s, braked_m), approach_height, approach_sink) =
+            if above_approach > 0.0 {
+                let reachable = (brisk * above_approach + (sink * sink + approach_speed * approach_speed) / 2.0).sqrt();
+                let peak = reachable.min(params.descent_speed_m_s);
+                let (first, brake) = (speed_change(sink, peak, brisk), speed_change(peak, approach_speed, brisk));
+                (peak, first, brake, params.approach_height_m, approach_speed)
+            } else if sink > approach_speed {
+                let first = speed_change(sink, approach_speed, brisk);
+                (approach_speed, first, no_change, (height - first.1).max(0.0), approach_speed)
+            } else {
+                (sink, no_change, no_change, height, sink)
+            };
+        let coast_s = if above_approach > 0.0 { ((above_approach - first_m - braked_m) / peak).max(0.0) } else { 0.0 };
+        let first_fraction = if peak >= sink { 1.0 - params.brisk_fraction } else { 1.0 + params.brisk_fraction };
+        let approach_start_s = accelerate_s + coast_s + brake_s;
+        // The vehicle whose estimate is `estimate_error_high` too high: so
+        // much higher and slower when the approach starts, then sinking at
+        // the approach deficit less its error.
+        let error_acceleration = params.estimate_error_high * GRAVITY_M_S2;
+        let late_height = approach_height + 0.5 * error_acceleration * approach_start_s.powi(2);
+        let late_rise = error_acceleration * approach_start_s - approach_sink;
+        let late_sink_acceleration = (params.approach_deficit - params.estimate_error_high) * GRAVITY_M_S2;
+        let late_arrival_s = (late_rise + (late_rise * late_rise + 2.0 * late_sink_acceleration * late_height).sqrt())
+            / late_sink_acceleration;
+        let approach_end_s = approach_start_s + late_arrival_s + params.approach_margin_s;
+        Self {
+            params,
+            first_fraction,
+            accelerate_end_s: accelerate_s,
+            coast_end_s: accelerate_s + coast_s,
+            brake_end_s: approach_start_s,
+            approach_end_s,
+            duration_s: approach_end_s + params.ramp_s + params.settle_s,
+        }
     }
 
     /// Thrust `elapsed_s` after the start, as a fraction of the hover
     /// thrust estimate; 0 (motors off) from [`Self::duration_s`] on.
     pub fn thrust_fraction(&self, elapsed_s: f64) -> f64 {
         let p = &self.params;
-        let coast = 1.0 - p.coast_deficit;
+        let approach = 1.0 - p.approach_deficit;
         if elapsed_s >= self.duration_s {
             0.0
-        } else if elapsed_s >= self.ramp_start_s {
-            let progress = ((elapsed_s - self.ramp_start_s) / p.ramp_s).min(1.0);
-            let start = if self.ramp_start_s < self.accelerate_s { 1.0 - p.accelerate_deficit } else { coast };
-            start + (p.ramp_end_fraction - start) * progress
-        } else if elapsed_s < self.accelerate_s {
-            1.0 - p.accelerate_deficit
+        } else if elapsed_s >= self.approach_end_s {
+            let progress = ((elapsed_s - self.approach_end_s) / p.ramp_s).min(1.0);
+            approach + (p.ramp_end_fraction - approach) * progress
+        } else if elapsed_s >= self.brake_end_s {
+            approach
+        } else if elapsed_s >= self.coast_end_s {
+            1.0 + p.brisk_fraction
+        } else if elapsed_s >= self.accelerate_end_s {
+            1.0
         } else {
-            coast
+            self.first_fraction
         }
     }
 
@@ -125,78 +209,117 @@ impl BlindDescent {
 pub(crate) mod tests {
     use super::*;
 
-    /// The parameters the crate's tests plan with.
+    /// The parameters the crate's tests plan with (deploy/controllers/thesis.toml's).
     pub(crate) const PARAMS: BlindDescentParams = BlindDescentParams {
-        speed_m_s: 0.25,
-        accelerate_deficit: 0.05,
-        coast_deficit: 0.005,
-        ramp_lead_s: 0.3,
+        brisk_fraction: 0.2,
+        descent_speed_m_s: 1.0,
+        approach_height_m: 0.22,
+        approach_speed_m_s: 0.2,
+        approach_deficit: 0.045,
+        estimate_error_high: 0.015,
+        approach_margin_s: 0.3,
         ramp_s: 1.0,
-        ramp_end_fraction: 0.5,
-        settle_s: 0.5,
+        ramp_end_fraction: 0.8,
+        settle_s: 0.3,
     };
 
-    /// Height after `t` s of the profile for a vehicle whose hover estimate
-    /// is right, with no ground effect (forward Euler, 1 ms).
-    fn fall(descent: &BlindDescent, height_m: f64, t_s: f64) -> (f64, f64) {
-        let (mut h, mut v, dt) = (height_m, 0.0, 1e-3);
+    /// What a vehicle whose hover estimate is `error` too high (a fraction
+    /// of its weight) flies from `height_m` at `speed_m_s` (up) over `t_s`
+    /// of the profile, with no ground effect (forward Euler, 1 ms): its
+    /// height and speed then, the fastest sink on reaching the floor, and
+    /// the highest it rose.
+    struct Fall {
+        height_m: f64,
+        speed_m_s: f64,
+        touchdown_m_s: Option<f64>,
+        highest_m: f64,
+    }
+
+    fn fall(descent: &BlindDescent, height_m: f64, speed_m_s: f64, error: f64, t_s: f64) -> Fall {
+        let (mut h, mut v, dt) = (height_m, speed_m_s, 1e-3);
+        let (mut touchdown, mut highest) = (None, h);
         for k in 0..(t_s / dt) as usize {
-            let a = (descent.thrust_fraction(k as f64 * dt) - 1.0) * GRAVITY_M_S2;
+            let a = (descent.thrust_fraction(k as f64 * dt) - 1.0 + error) * GRAVITY_M_S2;
             v += a * dt;
-            h = (h + v * dt).max(0.0);
+            h += v * dt;
+            highest = f64::max(highest, h);
+            if h <= 0.0 {
+                touchdown.get_or_insert(-v);
+                (h, v) = (0.0, v.max(0.0));
+            }
         }
-        (h, v)
+        Fall { height_m: h, speed_m_s: v, touchdown_m_s: touchdown, highest_m: highest }
     }
 
     #[test]
-    fn from_half_a_metre_it_sinks_at_the_descent_speed_and_never_above_hover() {
-        let d = BlindDescent::plan(PARAMS, 0.5, 0.0);
-        // 0.51 s to reach 0.25 m/s over 6.4 cm, then 1.74 s at 0.25 m/s.
-        assert!((d.duration_s() - (2.255 - 0.3 + 1.0 + 0.5)).abs() < 0.01, "{}", d.duration_s());
-        let (h, v) = fall(&d, 0.5, 1.5);
-        // 0.25 m/s plus what the 0.5 % coast deficit adds in a second.
-        assert!((v + 0.25).abs() < 0.06, "sinking at {v} m/s");
-        assert!(h > 0.1 && h < 0.3, "at {h} m");
-        for k in 0..=400 {
-            let f = d.thrust_fraction(k as f64 * 0.01);
-            assert!((0.0..1.0).contains(&f), "never at or above the hover estimate: {f}");
+    fn from_the_ceiling_it_sinks_briskly_then_starts_the_approach_where_planned() {
+        let d = BlindDescent::plan(PARAMS, 1.5, 0.0);
+        let at_approach = fall(&d, 1.5, 0.0, 0.0, d.brake_end_s);
+        assert!((at_approach.height_m - PARAMS.approach_height_m).abs() < 0.01, "at {} m", at_approach.height_m);
+        assert!((at_approach.speed_m_s + PARAMS.approach_speed_m_s).abs() < 0.01, "at {} m/s", at_approach.speed_m_s);
+        // Accelerating at 0.2 g to 1 m/s (0.51 s, 25 cm), coasting 0.78 m, braking to 0.2 m/s (0.41 s, 24 cm).
+        assert!((d.brake_end_s - 1.70).abs() < 0.01, "approach from {} s", d.brake_end_s);
+        for (t, fraction) in [(0.2, 0.8), (1.0, 1.0), (1.6, 1.2), (2.0, 0.955)] {
+            assert!((d.thrust_fraction(t) - fraction).abs() < 1e-12, "{} at {t} s", d.thrust_fraction(t));
         }
         assert_eq!(d.thrust_fraction(d.duration_s()), 0.0);
-        let (h, _) = fall(&d, 0.5, d.duration_s());
-        assert!(h < 1e-9, "on the floor by motors off, {h} m left");
+        let landed = fall(&d, 1.5, 0.0, 0.0, d.duration_s());
+        assert!(landed.highest_m <= 1.5, "a right estimate never climbs: {} m", landed.highest_m);
     }
 
     #[test]
-    fn from_a_low_hover_the_ramp_starts_at_once_and_motors_stop_early() {
+    fn every_vehicle_in_the_estimate_band_reaches_the_floor_before_the_ramp_and_none_climbs() {
+        // The touchdown speeds need the ground-effect cushion: the
+        // controller's lockstep tests judge them on the plant.
+        for height in [0.1, 0.2, 0.5, 1.0, 1.5] {
+            let d = BlindDescent::plan(PARAMS, height, 0.0);
+            for error in [-0.01, 0.0, PARAMS.estimate_error_high] {
+                let flown = fall(&d, height, 0.0, error, d.approach_end_s);
+                assert!(flown.touchdown_m_s.is_some(), "from {height} m, estimate {error} high: not down");
+                assert!(flown.highest_m <= height + 0.01, "from {height} m, {error}: rose to {}", flown.highest_m);
+            }
+        }
+    }
+
+    #[test]
+    fn at_the_approach_height_or_below_it_approaches_at_once() {
         let d = BlindDescent::plan(PARAMS, 0.03, 0.0);
-        // sqrt(2 * 0.03 / 0.49) = 0.35 s to the floor: the ramp starts 0.05 s in.
-        assert!((d.duration_s() - 1.55).abs() < 1e-3, "{}", d.duration_s());
-        assert!((d.thrust_fraction(0.0) - 0.95).abs() < 1e-12);
-        assert!((d.thrust_fraction(1.1) - 0.5).abs() < 1e-12);
-        assert_eq!(BlindDescent::plan(PARAMS, -1.0, 0.0).duration_s(), 1.5, "below the floor counts as on it");
-        assert_eq!(BlindDescent::plan(PARAMS, f64::NAN, f64::NAN).duration_s(), 1.5);
+        assert!((d.thrust_fraction(0.0) - 0.955).abs() < 1e-12);
+        // sqrt(2 * 0.03 / (0.03 * 9.81)) = 0.45 s for the late vehicle, 0.3 s margin, the ramp and settling.
+        assert!((d.duration_s() - (0.452 + 0.3 + 1.0 + 0.3)).abs() < 0.01, "{}", d.duration_s());
+        assert_eq!(BlindDescent::plan(PARAMS, -1.0, 0.0).duration_s(), 1.6, "below the floor counts as on it");
+        assert_eq!(BlindDescent::plan(PARAMS, f64::NAN, f64::NAN).duration_s(), 1.6);
+        // Low and sinking fast: it brakes first.
+        let fast = BlindDescent::plan(PARAMS, 0.1, -0.6);
+        assert!((fast.thrust_fraction(0.0) - 1.2).abs() < 1e-12);
+        let flown = fall(&fast, 0.1, -0.6, 0.0, fast.duration_s());
+        assert!(flown.touchdown_m_s.is_some_and(|v| v < 0.4), "{:?}", flown.touchdown_m_s);
     }
 
     #[test]
-    fn a_climbing_vehicle_is_stopped_first_and_a_sinking_one_coasts_at_its_speed() {
-        let level = BlindDescent::plan(PARAMS, 0.5, 0.0).duration_s();
-        // Climbing at 0.5 m/s: 1 s more of the deficit to stop it, 25 cm higher.
+    fn a_climbing_vehicle_is_stopped_first_and_one_sinking_faster_than_the_peak_brakes() {
         let climbing = BlindDescent::plan(PARAMS, 0.5, 0.5);
-        assert!(climbing.duration_s() > level + 1.0, "{} vs {level}", climbing.duration_s());
-        let (h, v) = fall(&climbing, 0.5, climbing.duration_s());
-        assert!(h < 1e-9 && v <= 0.0, "on the floor by motors off: {h} m, {v} m/s");
-        // Sinking at 0.4 m/s (faster than the descent speed): no acceleration phase.
-        let sinking = BlindDescent::plan(PARAMS, 0.5, -0.4);
-        assert!((sinking.thrust_fraction(0.0) - (1.0 - PARAMS.coast_deficit)).abs() < 1e-12);
-        assert!((sinking.duration_s() - (0.5 / 0.4 - 0.3 + 1.5)).abs() < 1e-9, "{}", sinking.duration_s());
+        assert!((climbing.thrust_fraction(0.0) - 0.8).abs() < 1e-12);
+        let flown = fall(&climbing, 0.5, 0.5, 0.0, climbing.duration_s());
+        // 0.5^2 / (2 * 0.2 * 9.81) = 6.4 cm up before it sinks.
+        assert!((flown.highest_m - 0.564).abs() < 0.005, "rose to {}", flown.highest_m);
+        assert!(flown.touchdown_m_s.is_some_and(|v| v < 0.5), "{:?}", flown.touchdown_m_s);
+        let sinking = BlindDescent::plan(PARAMS, 1.5, -1.5);
+        assert!((sinking.thrust_fraction(0.0) - 1.2).abs() < 1e-12);
+        let flown = fall(&sinking, 1.5, -1.5, 0.0, sinking.duration_s());
+        assert!(flown.touchdown_m_s.is_some_and(|v| v < 0.5), "{:?}", flown.touchdown_m_s);
     }
 
     #[test]
     fn bad_parameters_name_their_key() {
-        let bad = BlindDescentParams { accelerate_deficit: 1.5, ..PARAMS };
-        assert_eq!(bad.check().unwrap_err().key, "blind_descent.accelerate_deficit");
-        let bad = BlindDescentParams { speed_m_s: 0.0, ..PARAMS };
-        assert_eq!(bad.check().unwrap_err().key, "blind_descent.speed_m_s");
+        let bad = BlindDescentParams { brisk_fraction: 1.5, ..PARAMS };
+        assert_eq!(bad.check().unwrap_err().key, "blind_descent.brisk_fraction");
+        let bad = BlindDescentParams { descent_speed_m_s: 0.0, ..PARAMS };
+        assert_eq!(bad.check().unwrap_err().key, "blind_descent.descent_speed_m_s");
+        let bad = BlindDescentParams { approach_deficit: 0.01, ..PARAMS };
+        assert_eq!(bad.check().unwrap_err().key, "blind_descent.approach_deficit");
+        let bad = BlindDescentParams { approach_speed_m_s: 2.0, ..PARAMS };
+        assert_eq!(bad.check().unwrap_err().key, "blind_descent.approach_speed_m_s");
         assert!(PARAMS.check().is_ok());
     }
 }

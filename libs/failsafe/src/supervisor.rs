@@ -336,13 +336,15 @@ mod tests {
         let d = s.decision();
         assert_eq!(d.action, Action::MotorsOff);
         assert_eq!(d.reason, Reason::BlindDescentTimeout);
-        // From 0.5 m the plan takes 3.455 s.
+        // From 0.5 m the plan takes 3.277 s: 0.67 s down briskly (0.2 g to
+        // 0.75 m/s and back to 0.2), 1.0 s until a vehicle whose estimate is
+        // 1.5 % high is down too, 0.3 s margin, the 1 s ramp and 0.3 s.
         let (off_ms, _) = first(&timeline, Action::MotorsOff).unwrap();
-        assert_eq!(off_ms, 1096 + 3455);
+        assert_eq!(off_ms, 1096 + 3277);
         let mut s = Supervisor::new(limits());
         script(&mut s, 1000, 1100, frozen);
         let fraction = s.decision().blind_thrust_fraction(1100 * MS).unwrap();
-        assert!((fraction - 0.95).abs() < 1e-12, "{fraction}");
+        assert!((fraction - 0.8).abs() < 1e-12, "{fraction}");
     }
 
     #[test]

@@ -519,7 +519,7 @@ mod tests {
         let (mut frozen_weights, mut was_resting, mut vz_before, mut sequence) = (None::<Vec<f64>>, false, 0.0, 0);
         let mut command = PositionCommand::default();
         let mut poisoned = false;
-        for step in 0..((fault_s + 7.0) * 1000.0) as u64 {
+        for step in 0..((fault_s + 12.0) * 1000.0) as u64 {
             let t = sim.time_s();
             if step % 5 == 0 {
                 let header = SampleHeader::new(sim.time_ns(), step);
@@ -589,10 +589,15 @@ mod tests {
     }
 
     fn assert_safe(name: &str, height_m: f64, flown: &Flown) {
+        assert_safe_within(name, height_m, flown, 5.0);
+    }
+
+    /// [`assert_safe`] with motors off on the floor within `within_s` of the fault.
+    fn assert_safe_within(name: &str, height_m: f64, flown: &Flown, within_s: f64) {
         println!("{name}: {flown:?}");
         assert!(flown.highest_m <= height_m + 0.05, "{name}: rose to {:.3} m", flown.highest_m);
         let safe = flown.safe_after_s.unwrap_or_else(|| panic!("{name}: never safe on the floor: {flown:?}"));
-        assert!(safe <= 5.0, "{name}: safe only after {safe:.2} s");
+        assert!(safe <= within_s, "{name}: safe only after {safe:.2} s");
         assert!(flown.touchdown_speed_m_s < 0.5, "{name}: touched down at {:.2} m/s", flown.touchdown_speed_m_s);
         assert!(!flown.weights_changed_while_frozen, "{name}: weights moved while frozen");
     }
@@ -680,7 +685,10 @@ mod tests {
     #[test]
     fn a_pose_outage_of_one_and_a_half_seconds_at_one_metre_reacquires_and_lands_where_the_vehicle_is() {
         let flown = hover_with_fault(1.0, 9.0, 1.5, Fate::Drop);
-        assert_safe("1.5 s outage at 1.0 m", 1.0, &flown);
+        // Tracking back near the floor, the landing is the reference
+        // model's (about 4 s from any height), not the blind descent's 5 s.
+        let landing_s = ControllerConfig::thesis().reference_landing_s(0.3, 0.0).expect("a landing");
+        assert_safe_within("1.5 s outage at 1.0 m", 1.0, &flown, 1.5 + 0.3 + landing_s);
         assert_eq!(flown.actions, [Action::None, Action::BlindDescent, Action::Land], "tracking back: {flown:?}");
     }
 
@@ -895,10 +903,26 @@ mod tests {
     }
 
     #[test]
-    fn a_blind_descent_from_half_a_metre_lands_gently_with_the_hover_estimate_1_percent_low_to_1_5_high() {
-        for error in [-0.01, -0.005, 0.0, 0.005, 0.01, 0.015] {
-            let flown = hover(&hover_estimate_off_by(error), None, 0.5, 9.0, 10.0, Fate::Drop);
-            assert_safe(&format!("blind from 0.5 m, estimate {:+.1} % off", error * 100.0), 0.5, &flown);
+    fn blind_descents_from_0_1_to_1_5_m_touch_down_below_half_a_metre_a_second_with_the_estimate_1_percent_low_to_1_5_high(
+    ) {
+        // Every height the fence allows (0.1 m to its 1.5 m ceiling) across the claimed band.
+        let mut failures = Vec::new();
+        for height in [0.1, 0.2, 0.3, 0.5, 0.75, 1.0, 1.25, 1.5] {
+            for error in [-0.01, -0.005, 0.0, 0.005, 0.01, 0.015] {
+                let flown = hover(&hover_estimate_off_by(error), None, height, 9.0, 15.0, Fate::Drop);
+                println!(
+                    "from {height:.1} m, estimate {:+.1} %: touchdown {:.3} m/s, highest {:.3} m, safe after {:?} s",
+                    error * 100.0,
+                    flown.touchdown_speed_m_s,
+                    flown.highest_m,
+                    flown.safe_after_s
+                );
+                let climbed = flown.highest_m > height + 0.05;
+                if flown.touchdown_speed_m_s >= 0.5 || flown.safe_after_s.is_none() || climbed {
+                    failures.push((height, error));
+                }
+            }
         }
+        assert!(failures.is_empty(), "{failures:?}");
     }
 }
