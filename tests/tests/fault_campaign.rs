@@ -19,7 +19,7 @@ use std::time::{Duration, Instant};
 use common::{repo, scratch, Bus, Running};
 use ipc_types::{
     monotonic_now_ns, node_with_prefix, open_subscriber, AttitudeSetpoint, ControllerTelemetry, FailsafeAction,
-    FailsafeState, PositionCommand, SimTruth,
+    FailsafeState, Pose, PositionCommand, SimTruth,
 };
 
 const S: u64 = 1_000_000_000;
@@ -86,6 +86,7 @@ struct Record {
     telemetry: Vec<ControllerTelemetry>,
     commands: Vec<PositionCommand>,
     setpoints: Vec<AttitudeSetpoint>,
+    poses: Vec<Pose>,
 }
 
 /// Subscribes to the streams the judgement needs and drains them every
@@ -98,6 +99,7 @@ fn collect(prefix: String, stop: Arc<AtomicBool>) -> JoinHandle<Record> {
         let telemetry = open_subscriber::<ControllerTelemetry>(&node, "cf1").unwrap();
         let commands = open_subscriber::<PositionCommand>(&node, "cf1").unwrap();
         let setpoints = open_subscriber::<AttitudeSetpoint>(&node, "cf1").unwrap();
+        let poses = open_subscriber::<Pose>(&node, "cf1").unwrap();
         let mut record = Record::default();
         while !stop.load(Ordering::Relaxed) {
             truth.drain(|s| record.truth.push(s)).unwrap();
@@ -105,6 +107,7 @@ fn collect(prefix: String, stop: Arc<AtomicBool>) -> JoinHandle<Record> {
             telemetry.drain(|s| record.telemetry.push(s)).unwrap();
             commands.drain(|s| record.commands.push(s)).unwrap();
             setpoints.drain(|s| record.setpoints.push(s)).unwrap();
+            poses.drain(|s| record.poses.push(s)).unwrap();
             std::thread::sleep(Duration::from_millis(1));
         }
         record
@@ -397,6 +400,56 @@ fn assert_waypointer_fault_is_safe(name: &str, fault: Fault) {
 #[test]
 fn mocap_frozen_for_3_s_at_half_a_metre() {
     assert_mocap_fault_is_safe("mocap-stop-05", 0.5, Fault::Stop("mocap", 3.0));
+}
+
+/// `mocap --max-age-ms`'s default: the controller's pose timeout, ns.
+const MOCAP_MAX_AGE_NS: u64 = 100_000_000;
+
+#[test]
+fn mocap_stopped_for_2_s_publishes_no_pose_older_than_its_limit_afterwards() {
+    let outcome = fly("mocap-stop-2", Link::SimPlant, 0.5, Fault::Stop("mocap", 2.0), 8.0);
+    let (fault, resumed) = (outcome.fault_ns, outcome.fault_ns + 2 * S);
+    let r = &outcome.record;
+    // The frames queued in the socket during the stall carry their kernel
+    // arrival: those older than the limit when read are dropped.
+    let from_the_stall: Vec<&Pose> = r
+        .poses
+        .iter()
+        .filter(|p| {
+            p.header.timestamp_ns > fault + S / 50 && p.header.timestamp_ns + MOCAP_MAX_AGE_NS + S / 50 < resumed
+        })
+        .collect();
+    // A pose is stamped with its capture: its position is the truth's then.
+    let truth_at = |t_ns: u64| r.truth.iter().min_by_key(|s| s.header.timestamp_ns.abs_diff(t_ns)).expect("truth");
+    let after: Vec<(f64, f64)> = r
+        .poses
+        .iter()
+        .filter(|p| p.header.timestamp_ns >= resumed - MOCAP_MAX_AGE_NS && p.tracking_valid == 1)
+        .map(|p| {
+            let truth = truth_at(p.header.timestamp_ns);
+            (
+                p.position_m[2] - truth.position_m[2],
+                truth.header.timestamp_ns.abs_diff(p.header.timestamp_ns) as f64 * 1e-9,
+            )
+        })
+        .collect();
+    let worst = after.iter().map(|(dz, _)| dz.abs()).fold(0.0, f64::max);
+    println!(
+        "FAULT mocap SIGSTOP 2 s at 0.5 m: {} poses captured during the stall published, {} after it, \
+         their height off the truth at their stamp by at most {:.4} m",
+        from_the_stall.len(),
+        after.len(),
+        worst
+    );
+    assert!(from_the_stall.is_empty(), "published frames captured during the stall: {:?}", from_the_stall.first());
+    assert!(after.len() > 120, "too few poses after the stall: {}", after.len());
+    assert!(after.iter().all(|&(_, gap_s)| gap_s < 0.01), "a pose with no truth sample near its stamp");
+    assert!(worst < 0.02, "a pose's height was {worst:.3} m off the truth at its stamp");
+    // Tracking is back after 2 s: the blind descent turns into a landing
+    // where the vehicle is, the reference model's (about 3.5 s from 0.2 m).
+    let j = judge(&outcome);
+    assert!(j.safe_after_s.is_some() && j.touchdown_speed_m_s < 0.5, "{j:?}");
+    assert!(j.actions.iter().any(|&(a, _)| a == FailsafeAction::Land), "tracking back: {:?}", j.actions);
 }
 
 #[test]

@@ -10,7 +10,9 @@
 //!   first commands are `idle`), commands for the ground in the air (what a
 //!   land segment too short to reach the floor sends) and commands with a
 //!   phase byte that is no phase land the vehicle, never stop its motors in
-//!   the air.
+//!   the air;
+//! - `flightstack replay` of an earlier flight's recording, run beside the
+//!   hovering stack from the same shell, changes nothing of its flight.
 //!
 //! Each touches down slower than 0.5 m/s with the motors off after it; the
 //! controller's own landings (a stop, a stray command) never sink faster
@@ -46,6 +48,8 @@ enum Fault {
     GroundCommands,
     /// Position commands whose phase byte is no phase, for 1 s at 50 Hz.
     UnknownPhase,
+    /// `flightstack replay` of this recording from the flight's shell (its bus prefix set).
+    Replay(&'static str),
 }
 
 /// What the truth stream showed from the fault on.
@@ -92,6 +96,7 @@ fn hover_then(name: &str, radio: Option<&str>, fault: Fault) -> (Descent, Option
         _ => None,
     };
     let stray = stray_phase.map(|_| open_publisher::<PositionCommand>(&node, "cf1").unwrap());
+    let mut replay = None;
     match fault {
         Fault::CtrlC => launch.signal(libc::SIGINT),
         Fault::KillLauncher => launch.signal(libc::SIGKILL),
@@ -100,6 +105,9 @@ fn hover_then(name: &str, radio: Option<&str>, fault: Fault) -> (Descent, Option
             let (_, instance) =
                 launch::process_table::plan(&loaded, None).into_iter().find(|(b, _)| *b == "waypointer").unwrap();
             second_waypointer = Some(Running::spawn(bus.command("waypointer").args(&instance.args)));
+        }
+        Fault::Replay(recording) => {
+            replay = Some(Running::spawn(bus.command("flightstack").arg("replay").arg(dir.join(recording))));
         }
         Fault::GroundCommands | Fault::UnknownPhase => {}
     }
@@ -119,7 +127,11 @@ fn hover_then(name: &str, radio: Option<&str>, fault: Fault) -> (Descent, Option
         std::thread::sleep(Duration::from_millis(2));
     }
     drop(second_waypointer);
-    if matches!(fault, Fault::SecondWaypointer | Fault::GroundCommands | Fault::UnknownPhase) {
+    if let Some(mut replay) = replay {
+        let ended = replay.0.try_wait().unwrap();
+        assert!(ended.is_none_or(|s| s.success()), "the replay failed: {ended:?}");
+    }
+    if matches!(fault, Fault::SecondWaypointer | Fault::GroundCommands | Fault::UnknownPhase | Fault::Replay(_)) {
         launch.signal(libc::SIGINT);
         launch.wait_until(Instant::now() + Duration::from_secs(30), "launch");
     }
@@ -219,6 +231,27 @@ fn a_second_waypointer_or_ground_commands_in_the_air_land_the_vehicle() {
         assert_landed(&what, &descent);
         assert_never_fell(&what, &descent);
     }
+}
+
+#[test]
+fn a_replay_beside_a_hovering_stack_changes_nothing_of_its_flight() {
+    // A recording of the same hover: its commands, setpoints and poses
+    // would drop or move the vehicle if they reached its bus.
+    let (bus, dir) = (Bus::new("replayrec"), scratch("replaybeside"));
+    let profile = mission_profile(&dir, "hover-half-metre", "thesis-ground-effect", None);
+    let recorded = bus
+        .command("flightstack")
+        .arg("launch")
+        .arg(&profile)
+        .args(["--duration", "12", "--record"])
+        .arg(dir.join("earlier.mcap"))
+        .status()
+        .unwrap();
+    assert!(recorded.success(), "the recorded flight: {recorded}");
+    let (descent, _, _) = hover_then("replaybeside", None, Fault::Replay("earlier.mcap"));
+    assert_never_fell("a replay beside the hover", &descent);
+    assert!(descent.down_after_s.is_none(), "the replay landed the vehicle: {descent:?}");
+    assert!(descent.fastest_sink_m_s < 0.05, "the replay moved the vehicle: {descent:?}");
 }
 
 #[test]

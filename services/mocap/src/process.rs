@@ -59,6 +59,26 @@ struct Args {
     /// without it, SERVERINFO's, or 1 GHz with a pinned version.
     #[arg(long)]
     clock_hz: Option<f64>,
+    /// A frame captured longer ago than this when it is read (Motive's
+    /// latency plus the time since the kernel received it, ms) is dropped
+    /// and counted, never published: after a stall the queued frames are
+    /// old. The default is the controller's pose timeout.
+    #[arg(long, default_value_t = 100.0, value_parser = positive_ms)]
+    max_age_ms: f64,
+}
+
+/// A `--max-age-ms` value: finite and above 0.
+fn positive_ms(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(ms) if ms.is_finite() && ms > 0.0 => Ok(ms),
+        _ => Err(format!("{text:?} is not a number of milliseconds above 0")),
+    }
+}
+
+/// Whether a frame captured at `captured_ns` is older than `max_age_ns` at
+/// `now_ns` (ns, CLOCK_MONOTONIC).
+fn too_old(captured_ns: u64, now_ns: u64, max_age_ns: u64) -> bool {
+    now_ns.saturating_sub(captured_ns) > max_age_ns
 }
 
 /// Runs the `mocap` process: its command line from this process's
@@ -96,7 +116,8 @@ pub fn main() -> anyhow::Result<()> {
 
     let mut buf = vec![0u8; 65_536];
     let mut window = (Instant::now(), 0u32, 0.0f64);
-    let mut ignored = 0u64;
+    let (mut ignored, mut stale) = (0u64, 0u64);
+    let max_age_ns = (args.max_age_ms * 1e6) as u64;
     // Its launcher died: the onboard land needs the poses the radio forwards,
     // so mocap serves them until the link has left the bus (looked up once a second).
     let (mut orphan, mut link_gone, mut looked) = (runtime::shutdown::OrphanStop::default(), false, Instant::now());
@@ -113,14 +134,13 @@ pub fn main() -> anyhow::Result<()> {
         if let Some(session) = session.as_mut() {
             session.keep_alive(Instant::now());
         }
-        let (len, from) = match socket.recv_from(&mut buf) {
+        let socket::Datagram { len, from, arrived_ns } = match socket::receive(&socket, &mut buf) {
             Ok(received) => received,
             Err(e) if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut | ErrorKind::Interrupted) => {
                 continue
             }
             Err(e) => return Err(e).context("receive NatNet datagram"),
         };
-        let received_ns = monotonic_now_ns();
         if !socket::from_server(from, args.server) {
             ignored += 1;
             if ignored.is_power_of_two() {
@@ -136,7 +156,14 @@ pub fn main() -> anyhow::Result<()> {
             }
         };
         let latency_s = frame.latency_s.unwrap_or(0.0);
-        let captured_ns = received_ns.saturating_sub((latency_s * 1e9) as u64);
+        let captured_ns = arrived_ns.saturating_sub((latency_s * 1e9) as u64);
+        if too_old(captured_ns, monotonic_now_ns(), max_age_ns) {
+            stale += 1;
+            if stale.is_power_of_two() {
+                tracing::warn!(stale, max_age_ms = args.max_age_ms, "dropped frames captured too long ago (a stall)");
+            }
+            continue;
+        }
         let mut published = 0;
         for output in &mut outputs {
             if let Some(body) = frame.bodies.iter().find(|b| b.id == output.rigid_body_id) {
@@ -160,7 +187,7 @@ pub fn main() -> anyhow::Result<()> {
         }
     }
     let poses: Vec<String> = outputs.iter().map(|o| format!("{}={}", o.vehicle, o.sequence)).collect();
-    tracing::info!(poses = poses.join(" "), ignored, "stopped");
+    tracing::info!(poses = poses.join(" "), ignored, stale, "stopped");
     Ok(())
 }
 
@@ -210,4 +237,25 @@ fn parse_version(text: &str) -> anyhow::Result<natnet::Version> {
     let version = natnet::Version::new(major.parse()?, minor.parse()?, 0, 0);
     natnet::Decoder::new(version).with_context(|| format!("NatNet version {text}"))?;
     Ok(version)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_frame_older_than_its_limit_is_too_old_and_one_at_it_is_not() {
+        let (now, limit) = (10_000_000_000, 100_000_000);
+        assert!(!too_old(now - limit, now, limit));
+        assert!(too_old(now - limit - 1, now, limit));
+        assert!(!too_old(now + 5, now, limit), "captured after now (clock steps) is fresh");
+    }
+
+    #[test]
+    fn max_age_must_be_a_positive_number_of_milliseconds() {
+        assert_eq!(positive_ms("30"), Ok(30.0));
+        for bad in ["0", "-5", "nan", "inf", "soon"] {
+            assert!(positive_ms(bad).is_err(), "{bad}");
+        }
+    }
 }
