@@ -7,6 +7,13 @@
 //! and a Zenoh client of its own (Python's eclipse-zenoh) decodes the poses
 //! from bridge A.
 //!
+//! And who may use a bridge: a Zenoh peer of its own (eclipse-zenoh)
+//! without credentials neither sees a vehicle's streams nor commands it
+//! through a bridge that asks for user-password authentication, and with
+//! them does, old and out-of-order commands dropped; a bridge refuses to
+//! import commands without authentication, and a link's stream onto a bus
+//! where a link flies.
+//!
 //! What it asserts is what the bridge promises under any load: a state
 //! stream's newest sample crosses, in its sender's order (sequence numbers
 //! only grow), and keeps its sender's sequence number, so B still sees the
@@ -21,7 +28,7 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use common::{mcap_topics, scratch, Bus, Running};
-use ipc_types::{node_with_prefix, open_subscriber, FlightPhase, Pose, PositionCommand};
+use ipc_types::{node_with_prefix, open_publisher, open_subscriber, FlightPhase, Pose, PositionCommand, SampleHeader};
 
 /// Seconds the vehicle flies.
 const FLIGHT_S: u64 = 12;
@@ -46,13 +53,14 @@ fn a_mission_flown_from_another_bus_over_zenoh_is_recorded_there() {
     let mut bridge_a = Running::spawn(
         bus_a
             .command("bridge")
-            .args(["--listen", &endpoint, "--no-multicast-scouting", "--import", "cf1/position-command"])
+            .args(["--listen", &endpoint, "--import", "cf1/position-command"])
+            .args(["--allow-command-import", "--insecure-loopback-commands"])
             .args(route_args("--export", &TO_GROUND)),
     );
     let mut bridge_b = Running::spawn(
         bus_b
             .command("bridge")
-            .args(["--connect", &endpoint, "--no-multicast-scouting", "--export", "cf1/position-command"])
+            .args(["--connect", &endpoint, "--export", "cf1/position-command"])
             .args(route_args("--import", &TO_GROUND)),
     );
     let mut recorder = Running::spawn(bus_b.command("recorder").arg("--out").arg(&record));
@@ -160,6 +168,112 @@ fn a_mission_flown_from_another_bus_over_zenoh_is_recorded_there() {
     let (first, highest) = (heights[0], heights.iter().copied().fold(f64::MIN, f64::max));
     println!("{commands} commands on A; {} of A's poses on B, from {first:.3} m up to {highest:.3} m", poses.count);
     assert!(highest - first > 0.02, "the vehicle on A rose from {first:.3} m to only {highest:.3} m");
+}
+
+#[test]
+fn a_peer_without_credentials_neither_sees_nor_commands_a_vehicle_and_one_with_them_does() {
+    let python_path = python_zenoh_path();
+    let (bus, dir) = (Bus::new("bridge_auth"), scratch("bridge-auth"));
+    let users = dir.join("users.txt");
+    std::fs::write(&users, "ground:ground-secret\n").unwrap();
+    let config = dir.join("lab-pc.json5");
+    let usrpwd =
+        format!(r#"user: "lab-pc", password: "lab-secret", dictionary_file: {:?}"#, users.display().to_string());
+    std::fs::write(&config, format!("{{ transport: {{ auth: {{ usrpwd: {{ {usrpwd} }} }} }} }}")).unwrap();
+    let endpoint = format!("tcp/127.0.0.1:{}", free_tcp_port());
+    let mut bridge = Running::spawn(
+        bus.command("bridge")
+            .arg("--zenoh-config")
+            .arg(&config)
+            .args(["--listen", &endpoint, "--export", "cf1/pose"])
+            .args(["--import", "cf1/position-command", "--allow-command-import"]),
+    );
+    let node = node_with_prefix("bridge-auth-test", Some(&bus.prefix)).unwrap();
+    let poses = open_publisher::<Pose>(&node, "cf1").unwrap();
+    let commands = open_subscriber::<PositionCommand>(&node, "cf1").unwrap();
+    let peer = |credentials: &[&str]| -> (serde_json::Value, Vec<PositionCommand>) {
+        let mut python = Running::spawn(
+            Command::new("python3")
+                .env("PYTHONPATH", &python_path)
+                .arg(common::repo().join("tests/zenoh/command_peer.py"))
+                .args(["--connect", &endpoint])
+                .args(credentials)
+                .stdout(Stdio::piped()),
+        );
+        let (mut received, mut sequence, started) = (Vec::new(), 0, Instant::now());
+        while started.elapsed() < Duration::from_secs(8) && python.0.try_wait().unwrap().is_none() {
+            poses
+                .publish(Pose::new(SampleHeader::now(sequence), [0.0, 0.0, 0.5], [1.0, 0.0, 0.0, 0.0], 1, true, 0.005))
+                .unwrap();
+            sequence += 1;
+            commands.drain(|c| received.push(c)).unwrap();
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let printed = python.stdout_within(Duration::from_secs(5)).expect("command_peer.py finished");
+        commands.drain(|c| received.push(c)).unwrap();
+        (serde_json::from_str(printed.trim()).unwrap_or_else(|e| panic!("{e}: {printed:?}")), received)
+    };
+
+    let (stranger, injected) = peer(&[]);
+    println!("without credentials: {stranger}, {} commands on the bus", injected.len());
+    assert_eq!(stranger["poses"], 0, "a peer without credentials saw poses: {stranger}");
+    assert!(injected.is_empty(), "a peer without credentials put {} commands on the bus", injected.len());
+
+    let (operator, imported) = peer(&["--user", "ground", "--password", "ground-secret"]);
+    let sequences: Vec<u64> = imported.iter().map(|c| c.header.sequence).collect();
+    println!("with credentials: {operator}, commands on the bus numbered {sequences:?}");
+    assert!(operator["poses"].as_u64().is_some_and(|n| n > 10), "the operator saw no poses: {operator}");
+    let fresh = operator["fresh_sent"].as_u64().unwrap();
+    assert!(sequences.len() as u64 >= fresh / 2, "{} of {fresh} fresh commands crossed", sequences.len());
+    assert!(sequences.windows(2).all(|w| w[0] < w[1]), "out of order on the bus: {sequences:?}");
+    assert!(sequences.iter().all(|&s| s <= fresh), "the 2 s old or the repeated command crossed: {sequences:?}");
+    let now = ipc_types::monotonic_now_ns();
+    assert!(imported.iter().all(|c| c.position_m == [0.0, 0.0, 1.0] && now - c.header.timestamp_ns < 20_000_000_000));
+    bridge.signal(libc::SIGINT);
+    assert!(bridge.wait_until(Instant::now() + Duration::from_secs(10), "the bridge").success());
+}
+
+#[test]
+fn imports_that_could_fly_a_vehicle_unasked_are_refused_at_start() {
+    let bus = Bus::new("bridge_refuse");
+    let endpoint = format!("tcp/127.0.0.1:{}", free_tcp_port());
+    let refused = |args: &[&str]| -> String {
+        let out = bus.command("bridge").args(["--connect", &endpoint]).args(args).output().unwrap();
+        assert!(!out.status.success(), "{args:?} started");
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    let unasked = refused(&["--import", "cf1/position-command"]);
+    assert!(unasked.contains("add --allow-command-import"), "{unasked}");
+    let no_auth = refused(&["--import", "cf1/events", "--allow-command-import"]);
+    assert!(no_auth.contains("user-password authentication or mutual TLS"), "{no_auth}");
+    let off_loopback = bus
+        .command("bridge")
+        .args(["--listen", "tcp/0.0.0.0:0", "--import", "cf1/events", "--allow-command-import"])
+        .arg("--insecure-loopback-commands")
+        .output()
+        .unwrap();
+    assert!(!off_loopback.status.success(), "--insecure-loopback-commands accepted on 0.0.0.0");
+    // A link flies on the bus: the real sim-plant, with its NatNet going nowhere.
+    let natnet = format!("127.0.0.1:{}", common::free_udp_port());
+    let plant = common::repo().join("deploy/plants/thesis-ground-effect.toml");
+    let command_port = format!("127.0.0.1:{}", common::free_udp_port());
+    let mut sim = Running::spawn(bus.command("sim-plant").arg("--plant").arg(&plant).args([
+        "--natnet-target",
+        &natnet,
+        "--natnet-command",
+        &command_port,
+    ]));
+    let node = node_with_prefix("bridge-refuse-test", Some(&bus.prefix)).unwrap();
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while !ipc_types::live_node_names(&node).unwrap().iter().any(|n| n == "sim-plant") {
+        assert!(Instant::now() < deadline, "sim-plant never came up");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let onto_flight = refused(&["--import", "cf1/setpoint"]);
+    println!("a setpoint import onto a flying bus: {}", onto_flight.trim());
+    assert!(onto_flight.contains("a link process flies on this bus"), "{onto_flight}");
+    sim.signal(libc::SIGINT);
+    sim.wait_until(Instant::now() + Duration::from_secs(10), "sim-plant");
 }
 
 /// Where Python finds eclipse-zenoh (`PYTHONPATH`): nowhere extra when

@@ -11,7 +11,6 @@ one before; otherwise exits 1 saying why.
 """
 
 import argparse
-import json
 import math
 import queue
 import struct
@@ -19,6 +18,8 @@ import sys
 import time
 
 import zenoh
+
+from peer_config import client_config
 
 # Pose: header (timestamp_ns, sequence), position_m[3], orientation_wxyz[4],
 # latency_s, rigid_body_id, tracking_valid, 7 bytes of padding.
@@ -34,10 +35,7 @@ def main():
     parser.add_argument("--timeout", type=float, default=20.0, help="seconds to wait for them")
     args = parser.parse_args()
 
-    config = zenoh.Config()
-    config.insert_json5("mode", json.dumps("client"))
-    config.insert_json5("connect/endpoints", json.dumps([args.connect]))
-    config.insert_json5("scouting/multicast/enabled", "false")
+    config = client_config(args.connect)
     key = f"flightstack/{args.vehicle}/pose"
     received = queue.Queue()
     with zenoh.open(config) as session:

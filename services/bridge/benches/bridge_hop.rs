@@ -96,11 +96,10 @@ struct Bridge(Child);
 
 impl Bridge {
     /// Starts the `bridge` built beside this bench on bus `prefix`, with
-    /// `args` and no multicast scouting (only the given endpoints).
+    /// `args` (no multicast scouting: only the given endpoints).
     fn start(prefix: &str, args: &[&str]) -> anyhow::Result<Self> {
         let child = Command::new(env!("CARGO_BIN_EXE_bridge"))
             .args(args)
-            .arg("--no-multicast-scouting")
             .env(PREFIX_ENV, prefix)
             .env("RUST_LOG", "warn,iceoryx2_bb_loggers=error")
             .stdin(Stdio::null())

@@ -1,18 +1,19 @@
 //! Remote streams onto the local bus. Zenoh hands each received sample to a
 //! callback on one of its own threads, which only queues the bytes; the
 //! import thread decodes them ([`AnySample::from_bytes`]: the payload's size,
-//! finite floats), stamps them with this host's clock and publishes them on
-//! `<vehicle>/<stream>`. A thread of its own because iceoryx2 ports stay on
-//! the thread that opened them. A bad sample costs a rate-limited warning,
-//! never the process. What queued up while the thread was behind goes out
-//! as the newest sample of each state stream only: restamped on arrival, an
-//! old pose or command would look fresh. Events and heartbeats (one stream
-//! of many processes' beats) all go out, in order.
+//! finite floats), keeps the fresh ones ([`crate::freshness`]: the sender's
+//! time and order), stamps them with their true age on this host's clock and
+//! publishes them on `<vehicle>/<stream>`. A thread of its own because
+//! iceoryx2 ports stay on the thread that opened them. A bad or stale sample
+//! costs a rate-limited warning, never the process. What queued up while the
+//! thread was behind goes out as the newest sample of each state stream
+//! only. Events and heartbeats (one stream of many processes' beats) all go
+//! out, in order.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{mpsc, Arc};
 use std::thread::JoinHandle;
-use std::time::Duration;
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 use anyhow::Context;
 use ipc_types::{monotonic_now_ns, node_with_prefix};
@@ -22,6 +23,7 @@ use zenoh::sample::Sample;
 use zenoh::{Session, Wait};
 
 use crate::drops::Drops;
+use crate::freshness::Freshness;
 use crate::{wire, Route};
 
 /// Samples queued between Zenoh's callbacks and the import thread; beyond
@@ -39,16 +41,19 @@ pub struct Imports {
     thread: JoinHandle<anyhow::Result<()>>,
 }
 
-/// One sample as Zenoh delivered it: the index of its route and its payload.
+/// One sample as Zenoh delivered it: the index of its route, its payload
+/// and its sender's time (ns since the Unix epoch, if stamped).
 struct Received {
     index: usize,
     bytes: Vec<u8>,
+    sender_wall_ns: Option<u64>,
 }
 
 impl Imports {
     /// Opens a bus publisher for each of `routes` (on the import thread),
-    /// then subscribes to each route's key expression on `session`.
-    pub fn start(session: &Session, routes: &[Route]) -> anyhow::Result<Self> {
+    /// then subscribes to each route's key expression on `session`; samples
+    /// older than `max_age_ns` (ns) on arrival are dropped.
+    pub fn start(session: &Session, routes: &[Route], max_age_ns: u64) -> anyhow::Result<Self> {
         let (queue, received) = mpsc::sync_channel::<Received>(QUEUE);
         let overflows: Arc<[AtomicU64]> = routes.iter().map(|_| AtomicU64::new(0)).collect();
         let (opened, publishers_open) = mpsc::channel();
@@ -64,8 +69,10 @@ impl Imports {
                     .collect::<Result<Vec<_>, _>>()?;
                 // The receiver waits for this; a failure before ends the thread with the error.
                 let _ = opened.send(());
-                let drops = Drops::new(importer_routes.len());
-                Importer { routes: importer_routes, publishers, drops, overflows: importer_overflows }.run(&received);
+                let (drops, freshness) =
+                    (Drops::new(importer_routes.len()), Freshness::new(importer_routes.len(), max_age_ns));
+                Importer { routes: importer_routes, publishers, drops, freshness, overflows: importer_overflows }
+                    .run(&received);
                 Ok(())
             })
             .context("start the import thread")?;
@@ -80,7 +87,8 @@ impl Imports {
                 .declare_subscriber(wire::key_expr(route))
                 .callback(move |sample: Sample| {
                     let bytes = sample.payload().to_bytes().into_owned();
-                    if queue.try_send(Received { index, bytes }).is_err() {
+                    let sender_wall_ns = sample.timestamp().and_then(|t| wall_ns(t.get_time().to_system_time()));
+                    if queue.try_send(Received { index, bytes, sender_wall_ns }).is_err() {
                         overflows[index].fetch_add(1, Ordering::Relaxed);
                     }
                 })
@@ -106,6 +114,11 @@ fn every_sample_counts(stream: ipc_types::Stream) -> bool {
     matches!(stream, ipc_types::Stream::Events | ipc_types::Stream::Heartbeat)
 }
 
+/// `time` as ns since the Unix epoch (`None` before it).
+fn wall_ns(time: SystemTime) -> Option<u64> {
+    time.duration_since(UNIX_EPOCH).ok().map(|d| d.as_nanos() as u64)
+}
+
 /// The thread's result, a panic as an error.
 fn joined(thread: JoinHandle<anyhow::Result<()>>) -> anyhow::Result<()> {
     thread.join().map_err(|_| anyhow::anyhow!("the import thread panicked"))?
@@ -116,6 +129,7 @@ struct Importer {
     routes: Vec<Route>,
     publishers: Vec<AnyPublisher>,
     drops: Drops,
+    freshness: Freshness,
     /// Samples the callbacks could not queue, per route, not yet warned about.
     overflows: Arc<[AtomicU64]>,
 }
@@ -132,9 +146,9 @@ impl Importer {
                     for (position, sample) in queued.iter().enumerate() {
                         newest[sample.index] = position;
                     }
-                    for (position, Received { index, bytes }) in queued.iter().enumerate() {
-                        if every_sample_counts(self.routes[*index].stream) || newest[*index] == position {
-                            self.publish(*index, bytes);
+                    for (position, sample) in queued.iter().enumerate() {
+                        if every_sample_counts(self.routes[sample.index].stream) || newest[sample.index] == position {
+                            self.publish(sample);
                         }
                     }
                 }
@@ -151,17 +165,20 @@ impl Importer {
         }
     }
 
-    /// Decodes `bytes` as a sample of route `index`, stamps it with this
-    /// host's clock (the sender's CLOCK_MONOTONIC means nothing here) and
-    /// publishes it; a sample that cannot be is dropped.
-    fn publish(&mut self, index: usize, bytes: &[u8]) {
-        let route = &self.routes[index];
+    /// Decodes `received` as a sample of its route, and publishes it if
+    /// fresh, stamped with its age on this host's clock (the sender's
+    /// CLOCK_MONOTONIC means nothing here); a sample that cannot be is dropped.
+    fn publish(&mut self, received: &Received) {
+        let Received { index, bytes, sender_wall_ns } = received;
+        let route = &self.routes[*index];
         let now_ns = monotonic_now_ns();
-        let published = AnySample::from_bytes(route.stream, bytes)
-            .map_err(anyhow::Error::from)
-            .and_then(|sample| Ok(self.publishers[index].publish(sample.restamped(now_ns))?));
+        let now_wall_ns = wall_ns(SystemTime::now()).unwrap_or(0);
+        let published = AnySample::from_bytes(route.stream, bytes).map_err(anyhow::Error::from).and_then(|sample| {
+            let age_ns = self.freshness.judge(*index, &sample, *sender_wall_ns, now_wall_ns)?;
+            Ok(self.publishers[*index].publish(sample.restamped(now_ns.saturating_sub(age_ns)))?)
+        });
         if let Err(e) = published {
-            self.drops.dropped(index, route, 1, now_ns, &e);
+            self.drops.dropped(*index, route, 1, now_ns, &e);
         }
     }
 }
