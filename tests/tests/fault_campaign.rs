@@ -453,6 +453,16 @@ fn mocap_stopped_for_2_s_publishes_no_pose_older_than_its_limit_afterwards() {
 }
 
 #[test]
+fn a_pose_outage_of_1_5_s_at_1_m_reacquires_tracking_and_lands_where_the_vehicle_is() {
+    // Motive sends nothing for 1.5 s: the blind descent, then the returning
+    // poses become the gate's new reference and the descent turns into a
+    // landing from where the vehicle is (the reference model's, about 4 s).
+    let j = fly_and_judge("outage-1", 1.0, Fault::Natnet("freeze", 1.5), 1.5 + 6.0);
+    let kinds: Vec<FailsafeAction> = j.actions.iter().map(|&(a, _)| a).collect();
+    assert_eq!(kinds, [FailsafeAction::BlindDescent, FailsafeAction::Land], "tracking back: {:?}", j.actions);
+}
+
+#[test]
 fn mocap_frozen_for_3_s_in_the_3_cm_hover() {
     assert_mocap_fault_is_safe("mocap-stop-003", 0.03, Fault::Stop("mocap", 3.0));
 }
