@@ -188,6 +188,13 @@ fn a_peer_without_credentials_neither_sees_nor_commands_a_vehicle_and_one_with_t
             .args(["--listen", &endpoint, "--export", "cf1/pose"])
             .args(["--import", "cf1/position-command", "--allow-command-import"]),
     );
+    // The bridge listens before any peer tries: a refusal must be its authentication's, not a closed port.
+    let address = endpoint.trim_start_matches("tcp/").to_owned();
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while std::net::TcpStream::connect(&address).is_err() {
+        assert!(Instant::now() < deadline, "the bridge never listened on {address}");
+        std::thread::sleep(Duration::from_millis(50));
+    }
     let node = node_with_prefix("bridge-auth-test", Some(&bus.prefix)).unwrap();
     let poses = open_publisher::<Pose>(&node, "cf1").unwrap();
     let commands = open_subscriber::<PositionCommand>(&node, "cf1").unwrap();
@@ -216,6 +223,7 @@ fn a_peer_without_credentials_neither_sees_nor_commands_a_vehicle_and_one_with_t
 
     let (stranger, injected) = peer(&[]);
     println!("without credentials: {stranger}, {} commands on the bus", injected.len());
+    assert_eq!(stranger["session"], false, "a peer without credentials opened a session: {stranger}");
     assert_eq!(stranger["poses"], 0, "a peer without credentials saw poses: {stranger}");
     assert!(injected.is_empty(), "a peer without credentials put {} commands on the bus", injected.len());
 
@@ -226,7 +234,9 @@ fn a_peer_without_credentials_neither_sees_nor_commands_a_vehicle_and_one_with_t
     let fresh = operator["fresh_sent"].as_u64().unwrap();
     assert!(sequences.len() as u64 >= fresh / 2, "{} of {fresh} fresh commands crossed", sequences.len());
     assert!(sequences.windows(2).all(|w| w[0] < w[1]), "out of order on the bus: {sequences:?}");
-    assert!(sequences.iter().all(|&s| s <= fresh), "the 2 s old or the repeated command crossed: {sequences:?}");
+    // Neither the 2 s old command (1000), the repeat of the last one, nor the unstamped one (2000).
+    assert!(sequences.iter().all(|&s| s <= fresh), "an old or unstamped command crossed: {sequences:?}");
+    assert_eq!(sequences.iter().filter(|&&s| s == fresh).count(), 1, "the repeat crossed: {sequences:?}");
     let now = ipc_types::monotonic_now_ns();
     assert!(imported.iter().all(|c| c.position_m == [0.0, 0.0, 1.0] && now - c.header.timestamp_ns < 20_000_000_000));
     bridge.signal(libc::SIGINT);
@@ -253,6 +263,8 @@ fn imports_that_could_fly_a_vehicle_unasked_are_refused_at_start() {
         .output()
         .unwrap();
     assert!(!off_loopback.status.success(), "--insecure-loopback-commands accepted on 0.0.0.0");
+    let said = String::from_utf8_lossy(&off_loopback.stderr);
+    assert!(said.contains("user-password authentication or mutual TLS"), "{said}");
     // A link flies on the bus: the real sim-plant, with its NatNet going nowhere.
     let natnet = format!("127.0.0.1:{}", common::free_udp_port());
     let plant = common::repo().join("deploy/plants/thesis-ground-effect.toml");

@@ -107,7 +107,17 @@ fn hover_then(name: &str, radio: Option<&str>, fault: Fault) -> (Descent, Option
             second_waypointer = Some(Running::spawn(bus.command("waypointer").args(&instance.args)));
         }
         Fault::Replay(recording) => {
-            replay = Some(Running::spawn(bus.command("flightstack").arg("replay").arg(dir.join(recording))));
+            let mut command = bus.command("flightstack");
+            command.arg("replay").arg(dir.join(recording)).stderr(std::process::Stdio::piped());
+            let mut running = Running::spawn(&mut command);
+            // What it says as it goes and at its end ("replayed N samples ..."), read as it writes.
+            let mut pipe = running.0.stderr.take().expect("stderr piped");
+            let said = std::thread::spawn(move || {
+                let mut text = String::new();
+                let _ = std::io::Read::read_to_string(&mut pipe, &mut text);
+                text
+            });
+            replay = Some((running, said));
         }
         Fault::GroundCommands | Fault::UnknownPhase => {}
     }
@@ -127,9 +137,17 @@ fn hover_then(name: &str, radio: Option<&str>, fault: Fault) -> (Descent, Option
         std::thread::sleep(Duration::from_millis(2));
     }
     drop(second_waypointer);
-    if let Some(mut replay) = replay {
-        let ended = replay.0.try_wait().unwrap();
-        assert!(ended.is_none_or(|s| s.success()), "the replay failed: {ended:?}");
+    if let Some((mut replay, said)) = replay {
+        let ended = replay.wait_until(Instant::now() + Duration::from_secs(10), "the replay");
+        let said = said.join().unwrap();
+        assert!(ended.success(), "the replay failed: {ended}: {said}");
+        // It did publish the earlier flight, onto a bus of its own.
+        let published: u64 = said
+            .lines()
+            .find_map(|l| l.split("replayed ").nth(1)?.split(' ').next()?.parse().ok())
+            .unwrap_or_else(|| panic!("no 'replayed N samples' from the replay: {said}"));
+        println!("the replay published {published} samples beside the flight");
+        assert!(published > 1000, "the replay published only {published} samples: {said}");
     }
     if matches!(fault, Fault::SecondWaypointer | Fault::GroundCommands | Fault::UnknownPhase | Fault::Replay(_)) {
         launch.signal(libc::SIGINT);

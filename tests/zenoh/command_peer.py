@@ -3,9 +3,10 @@ PyPI): with or without a user and password, it listens for the bridge's
 exported poses and puts position commands on flightstack/<vehicle>/position-command,
 packed by the layout in docs/file-formats.md ("Zenoh bridge"):
 
-- FRESH commands stamped now, sequence 1, 2, ...;
+- --fresh commands stamped now, sequence 1, 2, ...;
 - then one stamped 2 s in the past (a replayed old sample), sequence 1000;
-- then one stamped now with sequence 1 again (out of order).
+- then the last fresh one again, as sent (a duplicate: a retransmission);
+- then one with no timestamp at all, sequence 2000.
 
     python3 tests/zenoh/command_peer.py --connect tcp/127.0.0.1:7447 [--user U --password P]
 
@@ -62,11 +63,13 @@ def main():
             publisher.put(payload, timestamp=stamp)
 
         for sequence in range(1, args.fresh + 1):
-            put(sequence, session.new_timestamp())
+            last = session.new_timestamp()
+            put(sequence, last)
             time.sleep(0.02)
         now = datetime.datetime.now(datetime.timezone.utc)
-        put(1000, zenoh.Timestamp(now - datetime.timedelta(seconds=2), session.new_timestamp().get_id()))
-        put(1, session.new_timestamp())
+        put(1000, zenoh.Timestamp(now - datetime.timedelta(seconds=2), last.get_id()))
+        put(args.fresh, last)
+        put(2000, None)
         time.sleep(0.5)
         subscriber.undeclare()
     print(json.dumps({"poses": len(poses), "fresh_sent": args.fresh, "session": True}))

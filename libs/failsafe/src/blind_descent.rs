@@ -54,8 +54,9 @@ pub struct BlindDescentParams {
 }
 
 impl BlindDescentParams {
-    /// Checks ranges: positive speeds, heights and times, fractions inside
-    /// 0..1, an approach deficit above the estimate error it allows for.
+    /// Checks ranges: positive speeds, heights and times (the margin and
+    /// settling may be 0), fractions inside 0..1, an approach deficit above
+    /// the estimate error it allows for and a ramp that goes down.
     pub fn check(&self) -> Result<(), InvalidLimit> {
         let fractions = [
             ("blind_descent.brisk_fraction", self.brisk_fraction, true),
@@ -71,8 +72,8 @@ impl BlindDescentParams {
         }
         let positive = [
             ("blind_descent.descent_speed_m_s", self.descent_speed_m_s, false),
-            ("blind_descent.approach_height_m", self.approach_height_m, true),
-            ("blind_descent.approach_speed_m_s", self.approach_speed_m_s, true),
+            ("blind_descent.approach_height_m", self.approach_height_m, false),
+            ("blind_descent.approach_speed_m_s", self.approach_speed_m_s, false),
             ("blind_descent.approach_margin_s", self.approach_margin_s, true),
             ("blind_descent.ramp_s", self.ramp_s, false),
             ("blind_descent.settle_s", self.settle_s, true),
@@ -86,6 +87,12 @@ impl BlindDescentParams {
             return Err(InvalidLimit {
                 key: "blind_descent.approach_speed_m_s",
                 reason: "must not exceed descent_speed_m_s".into(),
+            });
+        }
+        if self.ramp_end_fraction > 1.0 - self.approach_deficit {
+            return Err(InvalidLimit {
+                key: "blind_descent.ramp_end_fraction",
+                reason: "must not exceed the approach's thrust, 1 - approach_deficit: the ramp goes down".into(),
             });
         }
         if self.approach_deficit <= self.estimate_error_high {
@@ -117,6 +124,9 @@ pub struct BlindDescent {
     /// Thrust fraction of the first phase: below the estimate to speed the
     /// sink up, above it for a vehicle sinking faster than the peak.
     first_fraction: f64,
+    /// Thrust fraction from the peak to the approach speed: above the
+    /// estimate to brake (below it where the peak is the slower).
+    brake_fraction: f64,
     accelerate_end_s: f64,
     coast_end_s: f64,
     brake_end_s: f64,
@@ -140,7 +150,7 @@ impl BlindDescent {
         // speed (braking to it if sinking faster), coasting, then braking to
         // the approach speed; the peak from v^2 - v0^2 = 2 a d over the first
         // and last phase. Below it, only braking to the approach speed if
-        // sinking faster.
+        // sinking faster, or stopping a climb.
         let no_change = (0.0, 0.0);
         let (peak, (accelerate_s, first_m), (brake_s, braked_m), approach_height, approach_sink) =
             if above_approach > 0.0 {
@@ -148,14 +158,18 @@ impl BlindDescent {
                 let peak = reachable.min(params.descent_speed_m_s);
                 let (first, brake) = (speed_change(sink, peak, brisk), speed_change(peak, approach_speed, brisk));
                 (peak, first, brake, params.approach_height_m, approach_speed)
-            } else if sink > approach_speed {
-                let first = speed_change(sink, approach_speed, brisk);
-                (approach_speed, first, no_change, (height - first.1).max(0.0), approach_speed)
+            } else if sink > approach_speed || sink < 0.0 {
+                // Braked to the approach speed, or a climb stopped first.
+                let target = sink.clamp(0.0, approach_speed);
+                let first = speed_change(sink, target, brisk);
+                (target, first, no_change, (height - first.1).max(0.0), target)
             } else {
                 (sink, no_change, no_change, height, sink)
             };
         let coast_s = if above_approach > 0.0 { ((above_approach - first_m - braked_m) / peak).max(0.0) } else { 0.0 };
-        let first_fraction = if peak >= sink { 1.0 - params.brisk_fraction } else { 1.0 + params.brisk_fraction };
+        let towards =
+            |from: f64, to: f64| if to >= from { 1.0 - params.brisk_fraction } else { 1.0 + params.brisk_fraction };
+        let (first_fraction, brake_fraction) = (towards(sink, peak), towards(peak, approach_speed));
         let approach_start_s = accelerate_s + coast_s + brake_s;
         // The vehicle whose estimate is `estimate_error_high` too high: so
         // much higher and slower when the approach starts, then sinking at
@@ -170,6 +184,7 @@ impl BlindDescent {
         Self {
             params,
             first_fraction,
+            brake_fraction,
             accelerate_end_s: accelerate_s,
             coast_end_s: accelerate_s + coast_s,
             brake_end_s: approach_start_s,
@@ -191,7 +206,7 @@ impl BlindDescent {
         } else if elapsed_s >= self.brake_end_s {
             approach
         } else if elapsed_s >= self.coast_end_s {
-            1.0 + p.brisk_fraction
+            self.brake_fraction
         } else if elapsed_s >= self.accelerate_end_s {
             1.0
         } else {
@@ -297,6 +312,20 @@ pub(crate) mod tests {
     }
 
     #[test]
+    fn a_vehicle_climbing_below_the_approach_height_is_stopped_briskly_first() {
+        // Lost during a take-off: 0.1 m up, climbing at 0.4 m/s.
+        let d = BlindDescent::plan(PARAMS, 0.1, 0.4);
+        assert!((d.thrust_fraction(0.0) - 0.8).abs() < 1e-12, "{}", d.thrust_fraction(0.0));
+        for error in [0.0, PARAMS.estimate_error_high] {
+            let flown = fall(&d, 0.1, 0.4, error, d.duration_s());
+            // 0.4^2 / (2 * 0.2 * 9.81) = 4.1 cm up before it sinks, 4.4 cm
+            // with the estimate 1.5 % high; at the approach's deficit it was 18 cm.
+            assert!(flown.highest_m < 0.1 + 0.05, "estimate {error} high: rose to {}", flown.highest_m);
+            assert!(flown.touchdown_m_s.is_some(), "estimate {error} high: not down");
+        }
+    }
+
+    #[test]
     fn a_climbing_vehicle_is_stopped_first_and_one_sinking_faster_than_the_peak_brakes() {
         let climbing = BlindDescent::plan(PARAMS, 0.5, 0.5);
         assert!((climbing.thrust_fraction(0.0) - 0.8).abs() < 1e-12);
@@ -320,6 +349,10 @@ pub(crate) mod tests {
         assert_eq!(bad.check().unwrap_err().key, "blind_descent.approach_deficit");
         let bad = BlindDescentParams { approach_speed_m_s: 2.0, ..PARAMS };
         assert_eq!(bad.check().unwrap_err().key, "blind_descent.approach_speed_m_s");
+        let bad = BlindDescentParams { approach_height_m: 0.0, ..PARAMS };
+        assert_eq!(bad.check().unwrap_err().key, "blind_descent.approach_height_m");
+        let bad = BlindDescentParams { ramp_end_fraction: 0.97, ..PARAMS };
+        assert_eq!(bad.check().unwrap_err().key, "blind_descent.ramp_end_fraction");
         assert!(PARAMS.check().is_ok());
     }
 }

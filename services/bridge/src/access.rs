@@ -4,8 +4,8 @@
 //! TLS, from `--zenoh-config`); `--insecure-loopback-commands` stands in for
 //! the authentication in tests, and only with every endpoint on loopback and
 //! no scouting. A stream the link process publishes (`setpoint`, `pose`,
-//! `heartbeat`, `truth`, `vehicle-telemetry`) is never imported onto a bus
-//! where a link process flies: two sources would take turns.
+//! `heartbeat`, `truth`, `vehicle-telemetry`) is refused onto a bus where a
+//! link process flies when the bridge starts: two sources would take turns.
 
 use ipc_types::Stream;
 

@@ -3,9 +3,9 @@
 //! wall clock; [`crate::export`]). An importer passes a sample on only if it
 //! is younger than `--max-age-ms` on this machine's wall clock (so the two
 //! clocks must agree to well within that: NTP or chrony on the lab network)
-//! and, on a stream with one publisher, numbered after the last one passed;
-//! it is stamped with its true age, so the controller's own age rules judge
-//! it. A backlog after a stall, a sample replayed later or a lost one
+//! and, on a stream with one publisher, numbered after the last one passed
+//! or sent after it (a restarted publisher numbers from 0 again, later); it
+//! is stamped with its true age, so the controller's own age rules judge it. A backlog after a stall, a sample replayed later or a lost one
 //! retransmitted can then never resume a mission. Events that only stop or
 //! land are passed however old: a late stop is still the operator's.
 
@@ -26,7 +26,7 @@ pub enum Stale {
         /// `--max-age-ms`.
         limit_ms: u64,
     },
-    /// Numbered at or before the last sample passed on.
+    /// Numbered at or before the last sample passed on, and sent no later.
     #[error("sequence {sequence} after {last}: out of order or repeated")]
     OutOfOrder {
         /// Its sequence number.
@@ -40,13 +40,14 @@ pub enum Stale {
 #[derive(Debug)]
 pub struct Freshness {
     max_age_ns: u64,
-    last_sequence: Vec<Option<u64>>,
+    /// Per route, the sequence number and sender's time (ns) of the last sample passed on.
+    last: Vec<Option<(u64, u64)>>,
 }
 
 impl Freshness {
     /// `routes` routes, none seen yet; samples older than `max_age_ns` (ns) are stale.
     pub fn new(routes: usize, max_age_ns: u64) -> Self {
-        Self { max_age_ns, last_sequence: vec![None; routes] }
+        Self { max_age_ns, last: vec![None; routes] }
     }
 
     /// Judges `sample` of route `index`, sent at `sender_wall_ns` (ns since
@@ -59,17 +60,20 @@ impl Freshness {
         sender_wall_ns: Option<u64>,
         now_wall_ns: u64,
     ) -> Result<u64, Stale> {
-        let age_ns = now_wall_ns.saturating_sub(sender_wall_ns.ok_or(Stale::NoSenderTime)?);
+        let sent_ns = sender_wall_ns.ok_or(Stale::NoSenderTime)?;
+        let age_ns = now_wall_ns.saturating_sub(sent_ns);
         if age_ns > self.max_age_ns && !only_stops_or_lands(sample) {
             return Err(Stale::TooOld { age_ms: age_ns / 1_000_000, limit_ms: self.max_age_ns / 1_000_000 });
         }
         // Events and heartbeats have many publishers, each numbering its own.
         if !matches!(sample.stream(), Stream::Events | Stream::Heartbeat) {
             let sequence = sample.header().sequence;
-            if let Some(last) = self.last_sequence[index].filter(|&last| sequence <= last) {
+            if let Some((last, _)) =
+                self.last[index].filter(|&(last, last_sent)| sequence <= last && sent_ns <= last_sent)
+            {
                 return Err(Stale::OutOfOrder { sequence, last });
             }
-            self.last_sequence[index] = Some(sequence);
+            self.last[index] = Some((sequence, sent_ns));
         }
         Ok(age_ns)
     }
@@ -118,8 +122,19 @@ mod tests {
         assert_eq!(backlog[0], Err(Stale::TooOld { age_ms: 500, limit_ms: 150 }));
         assert!(backlog[18..].iter().all(Result::is_ok));
         // The same sample again, or an older one: out of order. Route 1 keeps its own count.
-        assert_eq!(fresh.judge(0, &command(34), Some(now), now), Err(Stale::OutOfOrder { sequence: 34, last: 34 }));
+        let last_sent = now - 500 * MS + 24 * 20 * MS;
+        assert_eq!(
+            fresh.judge(0, &command(34), Some(last_sent), now),
+            Err(Stale::OutOfOrder { sequence: 34, last: 34 })
+        );
+        assert_eq!(
+            fresh.judge(0, &command(30), Some(last_sent - MS), now),
+            Err(Stale::OutOfOrder { sequence: 30, last: 34 })
+        );
         assert_eq!(fresh.judge(1, &command(3), Some(now), now), Ok(0));
+        // A restarted publisher numbers from 0 again, sent later: passed, and counted from there.
+        assert_eq!(fresh.judge(0, &command(0), Some(now), now), Ok(0));
+        assert_eq!(fresh.judge(0, &command(1), Some(now), now), Ok(0));
     }
 
     #[test]

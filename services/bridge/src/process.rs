@@ -96,7 +96,7 @@ pub fn main() -> anyhow::Result<()> {
     let link_flies = live_node_names(&node)?.iter().any(|n| LINK_NODES.contains(&n.as_str()));
     let permissions = Permissions {
         command_import: args.allow_command_import,
-        authenticated: session::authenticates(&config),
+        authenticated: session::authenticates(&config, &args.zenoh),
         loopback_only: args.insecure_loopback_commands
             && !args.zenoh.multicast_scouting
             && args.zenoh.endpoints().next().is_some()

@@ -12,8 +12,8 @@ use anyhow::Context;
 /// How the bridge joins Zenoh.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Mode {
-    /// Connects to the given endpoints and listens on its own (`--listen`,
-    /// or a free port): two bridges need nothing else.
+    /// Connects to the given endpoints and listens on the `--listen` ones
+    /// (none given: on nothing).
     Peer,
     /// Connects to one peer or router (`--connect`) and listens on nothing;
     /// the start fails while none answers.
@@ -80,8 +80,12 @@ impl ZenohArgs {
         set("connect/endpoints", json_strings(&self.connect), "--connect")?;
         set("listen/endpoints", json_strings(&self.listen), "--listen")?;
         set("scouting/multicast/enabled", self.multicast_scouting.to_string(), "--multicast-scouting")?;
-        // Each sample carries its sender's time (crate::export), so an importer can tell an old one.
-        set("timestamping/enabled", "true".to_owned(), "timestamping")?;
+        // No connections to peers that a connected one tells of: only the endpoints given.
+        set("scouting/gossip/enabled", "false".to_owned(), "gossip")?;
+        // The exporter stamps each sample with its own time (crate::export);
+        // a session with timestamping on would stamp unstamped arrivals with
+        // "now" and restamp ones from a clock ahead, hiding their age.
+        set("timestamping/enabled", "false".to_owned(), "timestamping")?;
         Ok(config)
     }
 
@@ -91,15 +95,20 @@ impl ZenohArgs {
     }
 }
 
-/// Whether `config` makes every peer prove who it is: user-password
-/// authentication with a dictionary of users (what a listener checks) or a
-/// user of its own (what a connecting bridge presents), or TLS with client
-/// certificates (mutual TLS).
-pub fn authenticates(config: &zenoh::Config) -> bool {
-    let set = |key: &str| config.get_json(key).is_ok_and(|v| v != "null" && v != "\"\"" && v != "false");
-    set("transport/auth/usrpwd/dictionary_file")
-        || set("transport/auth/usrpwd/user")
-        || set("transport/link/tls/enable_mtls")
+/// Whether `config` makes every peer of a bridge with these `args` prove
+/// who it is. User-password authentication checks only the peers that
+/// connect to a listener, and only with a dictionary holding at least one
+/// `user:password` entry (Zenoh turns it off otherwise): so it counts for a
+/// bridge that connects to nothing. Mutual TLS counts when every endpoint is
+/// `tls/` (a `tcp/` one beside it is open).
+pub fn authenticates(config: &zenoh::Config, args: &ZenohArgs) -> bool {
+    let text = |key: &str| config.get_json(key).ok().and_then(|v| serde_json::from_str::<String>(&v).ok());
+    let dictionary = text("transport/auth/usrpwd/dictionary_file").and_then(|file| std::fs::read_to_string(file).ok());
+    let has_users = dictionary
+        .is_some_and(|d| d.lines().any(|l| l.split_once(':').is_some_and(|(u, p)| !u.is_empty() && !p.is_empty())));
+    let mtls = config.get_json("transport/link/tls/enable_mtls").is_ok_and(|v| v == "true");
+    let all_tls = args.endpoints().next().is_some() && args.endpoints().all(|e| e.starts_with("tls/"));
+    (has_users && args.connect.is_empty() && !args.multicast_scouting) || (mtls && all_tls)
 }
 
 /// `text` as a JSON string (an endpoint holds no quote or backslash Zenoh accepts, but escape anyway).
@@ -128,7 +137,8 @@ mod tests {
         assert_eq!(config.get_json("connect/endpoints").unwrap(), "[\"tcp/127.0.0.1:7447\"]");
         assert_eq!(config.get_json("listen/endpoints").unwrap(), "[\"tcp/127.0.0.1:7448\"]");
         assert_eq!(config.get_json("scouting/multicast/enabled").unwrap(), "false");
-        assert_eq!(config.get_json("timestamping/enabled").unwrap(), "true");
+        assert_eq!(config.get_json("timestamping/enabled").unwrap(), "false");
+        assert_eq!(config.get_json("scouting/gossip/enabled").unwrap(), "false");
         let client = args(Mode::Client, &["tcp/127.0.0.1:7447"], &[], true).config().unwrap();
         assert_eq!(client.get_json("mode").unwrap(), "\"client\"");
         assert_eq!(client.get_json("scouting/multicast/enabled").unwrap(), "true");
@@ -148,7 +158,7 @@ mod tests {
         let config = from_file.config().unwrap();
         assert_eq!(config.get_json("listen/endpoints").unwrap(), "[]");
         assert_eq!(config.get_json("scouting/multicast/enabled").unwrap(), "false");
-        assert!(!authenticates(&config));
+        assert!(!authenticates(&config, &from_file));
         let missing = ZenohArgs { zenoh_config: Some(dir.join("none.json5")), ..from_file.clone() };
         let error = format!("{:#}", missing.config().unwrap_err());
         assert!(error.starts_with("--zenoh-config ") && error.contains("none.json5"), "{error}");
@@ -156,10 +166,49 @@ mod tests {
     }
 
     #[test]
-    fn the_shipped_secure_example_authenticates() {
+    fn only_a_listener_with_users_in_its_dictionary_or_mutual_tls_everywhere_authenticates() {
+        let dir = std::env::temp_dir().join(format!("bridge-auth-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let with_dictionary = |name: &str, users: &str| {
+            let dictionary = dir.join(format!("{name}.txt"));
+            std::fs::write(&dictionary, users).unwrap();
+            let file = dir.join(format!("{name}.json5"));
+            let usrpwd = format!(
+                r#"user: "lab-pc", password: "secret", dictionary_file: {:?}"#,
+                dictionary.display().to_string()
+            );
+            std::fs::write(&file, format!("{{ transport: {{ auth: {{ usrpwd: {{ {usrpwd} }} }} }} }}")).unwrap();
+            file
+        };
+        let listening =
+            |file| ZenohArgs { zenoh_config: Some(file), ..args(Mode::Peer, &[], &["tcp/127.0.0.1:7447"], false) };
+        let users = listening(with_dictionary("users", "ground:ground-secret\n"));
+        assert!(authenticates(&users.config().unwrap(), &users));
+        // An empty dictionary turns Zenoh's check off; a user alone checks nobody.
+        let empty = listening(with_dictionary("empty", "\n"));
+        assert!(!authenticates(&empty.config().unwrap(), &empty));
+        // Connecting out, usrpwd does not check the side that accepts.
+        let connecting = ZenohArgs { connect: vec!["tcp/127.0.0.1:7448".into()], ..users.clone() };
+        assert!(!authenticates(&connecting.config().unwrap(), &connecting));
+        let mtls = dir.join("mtls.json5");
+        std::fs::write(&mtls, "{ transport: { link: { tls: { enable_mtls: true } } } }").unwrap();
+        let tls_only = ZenohArgs {
+            zenoh_config: Some(mtls.clone()),
+            ..args(Mode::Peer, &["tls/lab-pc:7447"], &["tls/0.0.0.0:7447"], false)
+        };
+        assert!(authenticates(&tls_only.config().unwrap(), &tls_only));
+        let tcp_beside =
+            ZenohArgs { listen: vec!["tls/0.0.0.0:7447".into(), "tcp/0.0.0.0:7448".into()], ..tls_only.clone() };
+        assert!(!authenticates(&tcp_beside.config().unwrap(), &tcp_beside));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn the_shipped_secure_example_parses() {
         let example = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../deploy/bridge/zenoh-secure.json5");
         let secure = ZenohArgs { zenoh_config: Some(example), ..args(Mode::Peer, &[], &["tcp/127.0.0.1:7447"], false) };
-        assert!(authenticates(&secure.config().unwrap()));
+        let config = secure.config().unwrap();
+        assert_eq!(config.get_json("transport/auth/usrpwd/user").unwrap(), "\"lab-pc\"");
     }
 
     #[test]

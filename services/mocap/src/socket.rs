@@ -47,16 +47,20 @@ pub struct Datagram {
 /// Receives one datagram into `buf` (blocking up to [`RECEIVE_TIMEOUT`]: then
 /// an error of kind `WouldBlock`). The kernel's timestamp is on
 /// CLOCK_REALTIME: its age on that clock, read right after, is taken off
-/// CLOCK_MONOTONIC's now, so a step of the wall clock between the two reads
-/// is the only error (an age below 0 counts as 0).
+/// CLOCK_MONOTONIC's now, so a step of the wall clock between the arrival
+/// and the read is the only error (a step back makes the age look smaller:
+/// below 0 it counts as 0, and queued frames would pass as fresh).
 pub fn receive(socket: &UdpSocket, buf: &mut [u8]) -> std::io::Result<Datagram> {
     let mut control = nix::cmsg_space!(TimeSpec);
     let mut iov = [IoSliceMut::new(buf)];
     let message = recvmsg::<SockaddrStorage>(socket.as_raw_fd(), &mut iov, Some(&mut control), MsgFlags::empty())?;
     let (now_ns, wall_ns) = (ipc_types::monotonic_now_ns(), timespec_ns(clock_gettime(ClockId::CLOCK_REALTIME)?));
-    let stamped_ns = message.cmsgs()?.find_map(|c| match c {
-        ControlMessageOwned::ScmTimestampns(at) => Some(timespec_ns(at)),
-        _ => None,
+    // A truncated control message (no room for the stamp) counts as none: the read time.
+    let stamped_ns = message.cmsgs().ok().and_then(|mut messages| {
+        messages.find_map(|c| match c {
+            ControlMessageOwned::ScmTimestampns(at) => Some(timespec_ns(at)),
+            _ => None,
+        })
     });
     let age_ns = stamped_ns.map_or(0, |at| wall_ns.saturating_sub(at));
     let from = message.address.and_then(socket_addr).ok_or_else(|| {
