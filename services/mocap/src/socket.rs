@@ -109,6 +109,11 @@ mod tests {
     fn a_datagram_read_late_carries_the_time_it_arrived() {
         let socket = open("127.0.0.1:0".parse().unwrap(), None, Ipv4Addr::UNSPECIFIED).unwrap();
         let sender = UdpSocket::bind("127.0.0.1:0").unwrap();
+        // The kernel turns receive stamping on lazily (a deferred static key)
+        // once the first socket asks; a datagram that arrives before is
+        // stamped when read (seen once in a full test run). A process that
+        // runs for seconds never sees it; a loaded machine's kworker may take a while.
+        std::thread::sleep(Duration::from_millis(300));
         let sent_ns = ipc_types::monotonic_now_ns();
         sender.send_to(b"frame", socket.local_addr().unwrap()).unwrap();
         std::thread::sleep(Duration::from_millis(200));
