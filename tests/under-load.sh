@@ -95,6 +95,6 @@ both="$(comm -12 <(failed_tests "$baseline") <(failed_tests "$out/loaded.log"))"
 for test in $only_loaded; do
   echo
   echo "--- $test, under load:"
-  grep -A6 -F "---- $test stdout ----" "$out/loaded.log" | grep -E "panicked|^\s" | head -8 || true
+  grep -A6 -F -e "---- $test stdout ----" "$out/loaded.log" | grep -E "panicked|^\s" | head -8 || true
 done
 [ -z "$only_loaded" ]
