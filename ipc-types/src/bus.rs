@@ -219,6 +219,15 @@ pub fn list_streams(node: &Node<ipc::Service>) -> Result<Vec<String>, BusError> 
     Ok(names)
 }
 
+/// The node names of the link processes, the ones that fly a vehicle (each
+/// process names its node after itself).
+pub const LINK_NODE_NAMES: [&str; 2] = ["radio", "sim-plant"];
+
+/// Whether a link process is alive on `node`'s bus.
+pub fn link_alive(node: &Node<ipc::Service>) -> Result<bool, BusError> {
+    Ok(live_node_names(node)?.iter().any(|n| LINK_NODE_NAMES.contains(&n.as_str())))
+}
+
 /// The names of the nodes alive on `node`'s bus (its prefix), sorted, `node`
 /// itself among them: which processes are running there (each names its
 /// node after itself: `controller`, `sim-plant`, ...). Nodes of dead

@@ -42,7 +42,7 @@ mod qos;
 mod stream;
 
 pub use bus::{
-    cleanup_dead_nodes, list_streams, live_node_names, node_with_prefix, open_listener, open_publisher,
+    cleanup_dead_nodes, link_alive, list_streams, live_node_names, node_with_prefix, open_listener, open_publisher,
     open_subscriber, BusListener, BusNode, DeadNodeCleanup, StreamPublisher, StreamSubscriber, PREFIX_ENV,
 };
 pub use error::{BusError, IpcSource, PayloadError};

@@ -13,7 +13,7 @@ use std::ops::ControlFlow;
 
 use anyhow::Context;
 use clap::{CommandFactory, Parser};
-use ipc_types::{live_node_names, node_with_prefix, BusListener, ProcessState, Stream};
+use ipc_types::{link_alive, node_with_prefix, BusListener, ProcessState, Stream};
 use runtime::{DeadlineTimer, HeartbeatSender};
 use zenoh::Wait;
 
@@ -22,9 +22,6 @@ use crate::export::{self, Exports};
 use crate::import::Imports;
 use crate::session::{self, ZenohArgs};
 use crate::{Route, Routes};
-
-/// The nodes of the link processes (each names its node after itself).
-const LINK_NODES: [&str; 2] = ["radio", "sim-plant"];
 
 /// The export loop's deadline rate, Hz: the heartbeats' rate, and how
 /// often the shutdown flag is looked at when no sample comes.
@@ -93,7 +90,7 @@ pub fn main() -> anyhow::Result<()> {
         .config()
         .unwrap_or_else(|e| Args::command().error(clap::error::ErrorKind::InvalidValue, format!("{e:#}")).exit());
     let node = node_with_prefix("bridge", None)?;
-    let link_flies = live_node_names(&node)?.iter().any(|n| LINK_NODES.contains(&n.as_str()));
+    let link_flies = link_alive(&node)?;
     let permissions = Permissions {
         command_import: args.allow_command_import,
         authenticated: session::authenticates(&config, &args.zenoh),

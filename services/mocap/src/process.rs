@@ -19,13 +19,9 @@ use crate::{decode_frame, socket, BodyObservation};
 use anyhow::Context;
 use clap::Parser;
 use ipc_types::{
-    live_node_names, monotonic_now_ns, node_with_prefix, open_publisher, BusNode, Pose, ProcessState, SampleHeader,
+    link_alive, monotonic_now_ns, node_with_prefix, open_publisher, BusNode, Pose, ProcessState, SampleHeader,
     StreamPublisher,
 };
-
-/// The nodes of the link processes (each names its node after itself): an
-/// orphaned mocap serves poses while one of them is on the bus.
-const LINK_NODES: [&str; 2] = ["radio", "sim-plant"];
 
 /// Command line of the `mocap` process.
 #[derive(Debug, Parser)]
@@ -124,8 +120,7 @@ pub fn main() -> anyhow::Result<()> {
     while !runtime::shutdown::requested() && !orphan.due(link_gone) {
         if runtime::shutdown::orphaned() && looked.elapsed() >= Duration::from_secs(1) {
             looked = Instant::now();
-            let alive = live_node_names(&node).unwrap_or_default();
-            link_gone = !alive.iter().any(|n| LINK_NODES.contains(&n.as_str()));
+            link_gone = !link_alive(&node).unwrap_or(false);
         }
         // Every datagram and every receive timeout: a silent server is no hung process.
         for output in &mut outputs {
